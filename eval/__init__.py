@@ -1,0 +1,1 @@
+"""eval package of usv-mj (see docs/paper_map.md)."""

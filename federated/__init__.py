@@ -1,0 +1,1 @@
+"""federated package of usv-mj (see docs/paper_map.md)."""

@@ -1,0 +1,1 @@
+"""training package of usv-mj (see docs/paper_map.md)."""

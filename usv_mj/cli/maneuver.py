@@ -1,0 +1,108 @@
+"""``usv-mj maneuver``: standard manoeuvring trials for any bundled vessel (see usv_mj.maneuvers)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from usv_mj.maneuvers import TRIALS, TrialSpec, run_trial, write_trajectory_csv
+from usv_mj.runs import create_run_dir, to_jsonable, versions, write_json
+from usv_mj.vessels import VESSEL_NAMES, get_vessel
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "maneuver", help="run manoeuvring trials (speed, turning, zigzag, drift, or all)",
+        description="Standard manoeuvring trials from rest, nautical outputs (north/east m, heading deg "
+                    "clockwise from north, v and r positive to starboard). TRIAL 'all' runs every trial for "
+                    "every vessel (or those given with --vessel) and writes a run folder with report.json, "
+                    "trajectory CSVs and plots.")
+    parser.add_argument("trial", choices=[*TRIALS, "all"])
+    parser.add_argument("--vessel", action="append", choices=VESSEL_NAMES,
+                        help="vessel class (repeat for several; default otter, or every vessel for 'all')")
+    command = parser.add_mutually_exclusive_group()
+    command.add_argument("--shaft-speeds", nargs=2, type=float, metavar=("N1", "N2"),
+                         help="port and starboard shaft speeds in rad/s (zigzag: NH NL)")
+    command.add_argument("--action", nargs=2, type=float, metavar=("DELTA", "TAU"),
+                         help="normalised action [delta, tau] in [-1, 1] instead of shaft speeds")
+    parser.add_argument("--angle", type=float, default=10.0, help="zig-zag heading change A in deg (default 10)")
+    parser.add_argument("--current-speed", type=float, default=0.0, help="current speed in m/s (drift default 0.5)")
+    parser.add_argument("--current-direction", type=float, default=90.0,
+                        help="direction the current flows toward, deg clockwise from north (default 90)")
+    parser.add_argument("--duration", type=float, help="trial duration in s (default: per trial, Froude-scaled)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (a list for several vessels)")
+    parser.add_argument("--trajectory", type=Path, help="write the trajectory CSV here (single vessel)")
+    parser.add_argument("--plot", type=Path, help="write the trial plot (PNG) here")
+    parser.add_argument("--out", type=Path, help="run folder (default runs/maneuver-<timestamp> for 'all')")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    names = args.vessel or (list(VESSEL_NAMES) if args.trial == "all" else ["otter"])
+    vessels = [get_vessel(name) for name in names]
+    options = dict(shaft_speeds=tuple(args.shaft_speeds) if args.shaft_speeds else None,
+                   action=tuple(args.action) if args.action else None, angle_deg=args.angle,
+                   current_speed=args.current_speed, current_direction_deg=args.current_direction,
+                   duration=args.duration)
+    if args.trial == "all":
+        return _run_all(args, vessels, options)
+    spec = TrialSpec(args.trial, **options)
+    results = run_trial(spec, vessels)
+    if args.trajectory:
+        if len(results) != 1:
+            raise ValueError("--trajectory needs a single --vessel")
+        write_trajectory_csv(args.trajectory, results[0].trajectory)
+    plot_path = args.plot or (args.trajectory.with_suffix(".png") if args.trajectory else None)
+    if args.out:
+        folder = create_run_dir(args.out, "maneuver")
+        for result in results:
+            write_trajectory_csv(folder / f"{result.vessel}_{spec.trial}.csv", result.trajectory)
+        write_json(folder / "report.json", [r.report() for r in results])
+        plot_path = plot_path or folder / f"{spec.trial}.png"
+    if plot_path:
+        from eval.plots import plot_trial
+
+        plot_trial(results, plot_path)
+    reports = [r.report() for r in results]
+    if args.json:
+        print(json.dumps(to_jsonable(reports[0] if len(reports) == 1 else reports)))
+    else:
+        for report in reports:
+            print(_format(report))
+    return 0
+
+
+def _run_all(args, vessels, options) -> int:
+    from eval.plots import plot_trial
+
+    folder = create_run_dir(args.out, "maneuver")
+    write_json(folder / "config.json", {"command": "maneuver all", "vessels": [v.name for v in vessels],
+                                        "options": options, "vessel_params": [v.to_dict() for v in vessels],
+                                        "seed": 0, "versions": versions()})
+    report = {}
+    for trial in TRIALS:
+        started = time.perf_counter()
+        results = run_trial(TrialSpec(trial, **options), vessels)
+        for result in results:
+            write_trajectory_csv(folder / f"{result.vessel}_{trial}.csv", result.trajectory)
+            report.setdefault(result.vessel, {})[trial] = result.report()
+        plot_trial(results, folder / f"{trial}.png")
+        if not args.json:
+            print(f"[{trial}] {len(results)} vessels in {time.perf_counter() - started:.1f} s")
+            for result in results:
+                print("   " + _format(result.report()))
+    write_json(folder / "report.json", report)
+    if args.json:
+        print(json.dumps(to_jsonable(report)))
+    else:
+        print(f"run folder: {folder} (report.json, <vessel>_<trial>.csv, <trial>.png)")
+    return 0
+
+
+def _format(report: dict) -> str:
+    skip = {"trial", "vessel", "current_direction_deg"}
+    values = ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in report.items()
+                       if k not in skip)
+    return f"{report['vessel']:>9} {report['trial']}: {values}"

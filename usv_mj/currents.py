@@ -1,0 +1,120 @@
+"""Ocean currents: uniform, spatially varying (linear shear, Gaussian eddies) and slowly time-varying.
+
+Directions follow the oceanographic convention: the direction the current flows **toward**, in
+degrees clockwise from north. Velocities are NED [v_north, v_east] in m/s. The slow time variation of
+speed and direction is a first-order Gauss-Markov process per sim (Fossen 2021, §10.3, eq. 10.117),
+driven by :mod:`usv_mj.rng` so each sim's current is independent of the batch it runs in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from usv_mj import rng
+
+
+@dataclasses.dataclass(frozen=True)
+class CurrentConfig:
+    """A current field. The defaults are still water."""
+
+    speed: float = 0.0
+    """Mean speed (m/s) at the map origin."""
+    direction_deg: float = 0.0
+    """Direction the current flows toward (deg, clockwise from north)."""
+    shear: float = 0.0
+    """Speed gradient across the flow (1/s): speed + shear * (cross-stream distance to the right)."""
+    eddies: tuple[tuple[float, float, float, float], ...] = ()
+    """Gaussian eddies (north m, east m, radius m, peak tangential speed m/s; > 0 clockwise)."""
+    speed_std: float = 0.0
+    """Std of the Gauss-Markov speed variation (m/s)."""
+    direction_std_deg: float = 0.0
+    """Std of the Gauss-Markov direction variation (deg)."""
+    time_constant: float = 300.0
+    """Correlation time of the slow variation (s)."""
+
+    def __post_init__(self) -> None:
+        values = [self.speed, self.direction_deg, self.shear, self.speed_std, self.direction_std_deg,
+                  self.time_constant]
+        if not np.isfinite(values).all():
+            raise ValueError(f"CurrentConfig has a non-finite field: {self}")
+        if not 0.0 <= self.speed <= 5.0:
+            raise ValueError(f"CurrentConfig.speed = {self.speed!r} must be in [0, 5] m/s")
+        if self.speed_std < 0 or self.direction_std_deg < 0:
+            raise ValueError("CurrentConfig.speed_std and direction_std_deg must be >= 0")
+        if not self.time_constant > 0:
+            raise ValueError(f"CurrentConfig.time_constant = {self.time_constant!r} must be > 0 s")
+        for eddy in self.eddies:
+            if len(eddy) != 4 or not np.isfinite(eddy).all() or eddy[2] <= 0:
+                raise ValueError(f"CurrentConfig.eddies entry {eddy!r} must be (north, east, radius > 0, speed)")
+
+
+class CurrentField:
+    """Batched current field: per-sim mean speed and direction, plus the shared spatial structure.
+
+    Args:
+      config: the field's structure and variation.
+      num_sims: B, or the global sim indices of the random draws (see World's ``sim_ids``).
+      seed: seed of the time variation.
+      speed: optional per-sim mean speeds (B,), e.g. from domain randomisation; default config.speed.
+      direction_deg: optional per-sim mean directions (B,).
+    """
+
+    def __init__(self, config: CurrentConfig, num_sims: int | np.ndarray, seed: int = 0,
+                 speed: np.ndarray | None = None, direction_deg: np.ndarray | None = None):
+        self.config = config
+        self._sims = np.arange(num_sims) if np.ndim(num_sims) == 0 else np.asarray(num_sims)
+        num_sims = self.num_sims = len(self._sims)
+        self.mean_speed = np.broadcast_to(config.speed if speed is None else speed, (num_sims,)).astype(float)
+        self.mean_direction = np.deg2rad(
+            np.broadcast_to(config.direction_deg if direction_deg is None else direction_deg, (num_sims,)))
+        self._key = rng.stream_key(seed, "current")
+        self._speed_dev = np.zeros(num_sims)
+        self._direction_dev = np.zeros(num_sims)
+        self._counter = 0
+        eddies = np.array(config.eddies, dtype=float).reshape(-1, 4)
+        self._eddy_centre, self._eddy_radius, self._eddy_speed = eddies[:, :2], eddies[:, 2], eddies[:, 3]
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Current speed at the origin (m/s), (B,)."""
+        return np.maximum(self.mean_speed + self._speed_dev, 0.0)
+
+    @property
+    def direction(self) -> np.ndarray:
+        """Current direction toward (rad, clockwise from north), (B,)."""
+        return self.mean_direction + self._direction_dev
+
+    def advance(self, dt: float) -> None:
+        """Advance the Gauss-Markov variation by dt seconds (exact discretisation)."""
+        if self.config.speed_std == 0.0 and self.config.direction_std_deg == 0.0:
+            return
+        a = np.exp(-dt / self.config.time_constant)
+        w = rng.normal(self._key, self._sims, self._counter, (2,)) * np.sqrt(1.0 - a * a)
+        self._counter += 1
+        self._speed_dev = a * self._speed_dev + self.config.speed_std * w[:, 0]
+        self._direction_dev = a * self._direction_dev + np.deg2rad(self.config.direction_std_deg) * w[:, 1]
+
+    def velocity_components(self, north: np.ndarray, east: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Current velocity (v_north, v_east) in m/s at positions north, east (m), each (B, V)."""
+        speed, direction = self.speed[:, None], self.direction[:, None]
+        c, s = np.cos(direction), np.sin(direction)
+        if self.config.shear:
+            cross = -s * north + c * east  # distance to the right of the flow axis
+            speed = speed + self.config.shear * cross
+        v_north, v_east = speed * c, speed * s
+        if len(self._eddy_radius):
+            d_north = north[..., None] - self._eddy_centre[:, 0]  # (B, V, K)
+            d_east = east[..., None] - self._eddy_centre[:, 1]
+            rho2 = (d_north**2 + d_east**2) / self._eddy_radius**2
+            # Gaussian vortex: tangential speed w (r/R) exp((1 - r^2/R^2)/2), peak w at r = R,
+            # clockwise seen from above (north -> east) for w > 0.
+            gain = self._eddy_speed * np.exp(0.5 * (1.0 - rho2)) / self._eddy_radius
+            v_north = v_north - (gain * d_east).sum(axis=-1)
+            v_east = v_east + (gain * d_north).sum(axis=-1)
+        return np.broadcast_to(v_north, north.shape), np.broadcast_to(v_east, north.shape)
+
+    def velocity(self, position: np.ndarray) -> np.ndarray:
+        """Current velocity NED [v_north, v_east] (m/s) at positions (B, V, 2) [north, east] m."""
+        return np.stack(self.velocity_components(position[..., 0], position[..., 1]), axis=-1)

@@ -1,0 +1,262 @@
+"""Fossen's 3-DOF maneuvering model, batched over (sims, vessels) in numpy.
+
+The equations of motion in relative velocity nu_r = nu - nu_c (Fossen 2021, eq. 6.111 and
+Property 8.1, irrotational current) are
+
+    M nu_r_dot + C_RB(nu_r) nu_r + C_A(nu_r) nu_r + D nu_r + d_nl(nu_r) = tau + tau_crossflow + tau_env
+    nu_dot = nu_r_dot + nu_c_dot,    nu_c_dot = [r v_c, -r u_c, 0]
+
+with M = M_RB + M_A, C_RB in the angular-velocity form (its entries depend on r only, eq. 3.63,
+which is what makes writing the rigid-body terms in nu_r exact), C_A(nu_r) including the Munk
+moment (X_udot - Y_vdot) u_r v_r (eq. 6.51), linear damping D, quadratic yaw damping, and cross-flow
+drag by strip theory (eq. 6.130) with Hoerner's 2-D drag coefficient. nu_c is the current velocity in
+the body frame; nu_c_dot holds only the body-frame rotation term (the current field is treated as
+uniform around the vessel and slowly varying in time).
+
+Every array of hull parameters has shape (B, V); velocities (B, V, 3) in FRD (m/s, rad/s).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from usv_mj.vessels.params import VesselParams
+
+RHO_CROSSFLOW = 1026.0  # kg/m^3, Fossen's crossFlowDrag
+CROSSFLOW_STRIPS = 20  # Fossen's crossFlowDrag: n = 20 strips, 21 stations from -L/2 to L/2
+
+# Hoerner's 2-D cross-flow drag coefficient C_D against B / 2T (Fossen's Hoerner.m, digitised from
+# Hoerner 1965 as given by Leite et al. 1998).
+_HOERNER_B_2T = np.array([0.0109, 0.1766, 0.3530, 0.4519, 0.4728, 0.4929, 0.4933, 0.5585, 0.6464, 0.8336,
+                          0.9880, 1.3081, 1.6392, 1.8600, 2.3129, 2.6000, 3.0088, 3.4508, 3.7379, 4.0031])
+_HOERNER_CD = np.array([1.9661, 1.9657, 1.8976, 1.7872, 1.5837, 1.2786, 1.2108, 1.0836, 0.9986, 0.8796,
+                        0.8284, 0.7599, 0.6914, 0.6571, 0.6307, 0.5962, 0.5868, 0.5859, 0.5599, 0.5593])
+
+
+def hoerner_drag_coefficient(beam: np.ndarray | float, draft: np.ndarray | float) -> np.ndarray:
+    """Hoerner's 2-D cross-flow drag coefficient at B / (2T) (dimensionless)."""
+    return np.interp(np.asarray(beam) / (2.0 * np.asarray(draft)), _HOERNER_B_2T, _HOERNER_CD)
+
+
+#: Per-sim scale factors that domain randomisation may apply to a hull, by name.
+SCALE_NAMES = ("mass", "inertia", "added_mass", "damping", "thrust_gain", "actuator_lag")
+
+
+@dataclasses.dataclass
+class HullArrays:
+    """Hydrodynamic parameters of every vessel of every sim, arrays of shape (B, V)."""
+
+    mass: np.ndarray
+    x_g: np.ndarray
+    inertia_cg: np.ndarray
+    x_udot: np.ndarray
+    y_vdot: np.ndarray
+    n_rdot: np.ndarray
+    y_rdot: np.ndarray
+    d_surge: np.ndarray
+    d_sway: np.ndarray
+    d_yaw: np.ndarray
+    d_yaw_quadratic: np.ndarray
+    length: np.ndarray
+    crossflow_gain: np.ndarray
+    """0.5 rho T C_D (kg/m^3 · m): cross-flow force per unit length per (m/s)^2."""
+    prop_offset: np.ndarray
+    k_forward: np.ndarray
+    k_reverse: np.ndarray
+    n_min: np.ndarray
+    n_max: np.ndarray
+    shaft_time_constant: np.ndarray
+    frontal_area: np.ndarray
+    lateral_area: np.ndarray
+    mass_matrix_inv: np.ndarray = dataclasses.field(init=False)
+    """(B, V, 3, 3) inverse of M = M_RB + M_A."""
+    stations: np.ndarray = dataclasses.field(init=False)
+    """(B, V, 21) cross-flow stations x_i (m) from -L/2 to L/2."""
+    strip_gain: np.ndarray = dataclasses.field(init=False)
+    """(B, V, 1) 0.5 rho T C_D dx of one strip."""
+
+    def __post_init__(self) -> None:
+        self.mass_matrix_inv = np.linalg.inv(self.mass_matrix())
+        self.stations = self.length[..., None] * np.linspace(-0.5, 0.5, CROSSFLOW_STRIPS + 1)
+        self.strip_gain = (self.crossflow_gain * self.length / CROSSFLOW_STRIPS)[..., None]
+
+    def assign_rows(self, rows: np.ndarray, other: HullArrays) -> None:
+        """Overwrite the sims ``rows`` with the (len(rows), V) arrays of ``other``."""
+        for field in dataclasses.fields(self):
+            getattr(self, field.name)[rows] = getattr(other, field.name)
+
+    @classmethod
+    def from_params(cls, vessels: Sequence[VesselParams], num_sims: int,
+                    scales: dict[str, np.ndarray] | None = None) -> HullArrays:
+        """Hull arrays for ``num_sims`` sims of the vessel slots ``vessels``.
+
+        Args:
+          vessels: one parameter set per vessel slot (V).
+          num_sims: B.
+          scales: optional multiplicative factors per name of :data:`SCALE_NAMES`, each (B, V). Mass
+            scales the rigid-body mass, inertia the rigid-body yaw inertia, added_mass all added-mass
+            derivatives, damping every damping coefficient, thrust_gain both thrust coefficients and
+            actuator_lag the shaft time constant.
+        """
+        scales = dict(scales or {})
+        unknown = set(scales) - set(SCALE_NAMES)
+        if unknown:
+            raise ValueError(f"unknown hull scale(s) {sorted(unknown)}; allowed: {SCALE_NAMES}")
+        shape = (num_sims, len(vessels))
+
+        def column(name: str) -> np.ndarray:
+            return np.broadcast_to(np.array([getattr(p, name) for p in vessels], dtype=float), shape).copy()
+
+        def factor(name: str) -> np.ndarray:
+            value = np.broadcast_to(np.asarray(scales.get(name, 1.0), dtype=float), shape)
+            if not (np.isfinite(value).all() and (value > 0).all()):
+                raise ValueError(f"hull scale {name!r} must be finite and > 0 everywhere")
+            return value
+
+        draft = column("draft") * factor("mass")
+        cd = hoerner_drag_coefficient(column("pontoon_beam"), draft)
+        return cls(
+            mass=column("mass") * factor("mass"),
+            x_g=column("x_g"),
+            inertia_cg=column("inertia_cg") * factor("inertia"),
+            x_udot=column("x_udot") * factor("added_mass"),
+            y_vdot=column("y_vdot") * factor("added_mass"),
+            n_rdot=column("n_rdot") * factor("added_mass"),
+            y_rdot=column("y_rdot") * factor("added_mass"),
+            d_surge=column("d_surge") * factor("damping"),
+            d_sway=column("d_sway") * factor("damping"),
+            d_yaw=column("d_yaw") * factor("damping"),
+            d_yaw_quadratic=column("d_yaw_quadratic") * factor("damping"),
+            length=column("length"),
+            crossflow_gain=0.5 * RHO_CROSSFLOW * draft * cd * factor("damping"),
+            prop_offset=column("prop_offset"),
+            k_forward=column("k_forward") * factor("thrust_gain"),
+            k_reverse=column("k_reverse") * factor("thrust_gain"),
+            n_min=column("n_min"),
+            n_max=column("n_max"),
+            shaft_time_constant=column("shaft_time_constant") * factor("actuator_lag"),
+            frontal_area=column("frontal_area"),
+            lateral_area=column("lateral_area"),
+        )
+
+    def mass_matrix(self) -> np.ndarray:
+        """M = M_RB + M_A about CO, (B, V, 3, 3) (Fossen 2021, eqs. 3.44 and 6.50)."""
+        m, mxg = self.mass, self.mass * self.x_g
+        matrix = np.zeros(self.mass.shape + (3, 3))
+        matrix[..., 0, 0] = m - self.x_udot
+        matrix[..., 1, 1] = m - self.y_vdot
+        matrix[..., 1, 2] = matrix[..., 2, 1] = mxg - self.y_rdot
+        matrix[..., 2, 2] = self.inertia_cg + m * self.x_g**2 - self.n_rdot
+        return matrix
+
+
+def coriolis_rigid_body(nu: np.ndarray, mass: np.ndarray, x_g: np.ndarray) -> np.ndarray:
+    """C_RB(nu) in the angular-velocity form (Fossen 2021, eq. 3.63), (..., 3, 3).
+
+    C_RB = [[0, -m r, -m x_g r], [m r, 0, 0], [m x_g r, 0, 0]]: it depends on the yaw rate only, so
+    it vanishes at r = 0 whatever the linear velocities (Property 8.1 relies on this).
+    """
+    r = nu[..., 2]
+    matrix = np.zeros(nu.shape[:-1] + (3, 3))
+    matrix[..., 0, 1] = -mass * r
+    matrix[..., 0, 2] = -mass * x_g * r
+    matrix[..., 1, 0] = mass * r
+    matrix[..., 2, 0] = mass * x_g * r
+    return matrix
+
+
+def coriolis_added_mass(nu_r: np.ndarray, hull: HullArrays) -> np.ndarray:
+    """C_A(nu_r) (Fossen 2021, eq. 6.51 in 3 DOF), (..., 3, 3); its yaw row holds the Munk moment."""
+    u_r, v_r, r = nu_r[..., 0], nu_r[..., 1], nu_r[..., 2]
+    c13 = hull.y_vdot * v_r + hull.y_rdot * r
+    c23 = -hull.x_udot * u_r
+    matrix = np.zeros(nu_r.shape[:-1] + (3, 3))
+    matrix[..., 0, 2] = c13
+    matrix[..., 1, 2] = c23
+    matrix[..., 2, 0] = -c13
+    matrix[..., 2, 1] = -c23
+    return matrix
+
+
+def crossflow_components(v_r: np.ndarray, r: np.ndarray, hull: HullArrays) -> tuple[np.ndarray, np.ndarray]:
+    """Cross-flow sway force Y_h (N) and yaw moment N_h (N·m) by strip theory (Fossen 2021, eq. 6.130).
+
+    Y_h = -sum_i 0.5 rho T C_D |v_r + x_i r| (v_r + x_i r) dx over 21 stations x_i from -L/2 to L/2
+    with dx = L/20 (Fossen's crossFlowDrag), N_h the same with the lever x_i.
+    """
+    v_local = v_r[..., None] + hull.stations * r[..., None]
+    strip = -hull.strip_gain * np.abs(v_local) * v_local
+    return strip.sum(axis=-1), (strip * hull.stations).sum(axis=-1)
+
+
+def crossflow_drag(nu_r: np.ndarray, hull: HullArrays) -> np.ndarray:
+    """tau_crossflow = [0, Y_h, N_h] (see :func:`crossflow_components`), (..., 3)."""
+    y_h, n_h = crossflow_components(nu_r[..., 1], nu_r[..., 2], hull)
+    return np.stack([np.zeros_like(y_h), y_h, n_h], axis=-1)
+
+
+def propulsion_components(shaft_speed: np.ndarray, hull: HullArrays) -> tuple[np.ndarray, np.ndarray]:
+    """Surge force X = T_left + T_right (N) and yaw moment N = l (T_left - T_right) (N·m).
+
+    Args:
+      shaft_speed: [n_port, n_starboard] (rad/s), (..., 2).
+    """
+    n = shaft_speed
+    thrust = np.where(n > 0.0, hull.k_forward[..., None], hull.k_reverse[..., None]) * n * np.abs(n)
+    return thrust[..., 0] + thrust[..., 1], hull.prop_offset * (thrust[..., 0] - thrust[..., 1])
+
+
+def propulsion_force(shaft_speed: np.ndarray, hull: HullArrays) -> np.ndarray:
+    """tau = [X, 0, N] from shaft speeds (..., 2) in rad/s (see :func:`propulsion_components`)."""
+    x, n = propulsion_components(shaft_speed, hull)
+    return np.stack([x, np.zeros_like(x), n], axis=-1)
+
+
+def acceleration_components(u, v, r, u_c, v_c, tau_x, tau_y, tau_n, hull: HullArrays):
+    """(u_dot, v_dot, r_dot) from Fossen's equations in relative velocity (module docstring).
+
+    The hot path of the core: every argument is a (B, V) array (m/s, rad/s, N, N·m), and the matrix
+    products are written out, with M^-1 applied through its block structure.
+    """
+    u_r, v_r = u - u_c, v - v_c
+    m, mxg = hull.mass, hull.mass * hull.x_g
+    y_h, n_h = crossflow_components(v_r, r, hull)
+    c13 = hull.y_vdot * v_r + hull.y_rdot * r
+    c23 = -hull.x_udot * u_r
+    # tau - C_RB(nu_r) nu_r - C_A(nu_r) nu_r - D nu_r - d_nl + tau_crossflow, component by component.
+    f_x = tau_x + m * r * v_r + mxg * r * r - c13 * r - hull.d_surge * u_r
+    f_y = tau_y - m * r * u_r - c23 * r - hull.d_sway * v_r + y_h
+    f_n = (tau_n - mxg * r * u_r + c13 * u_r + c23 * v_r - hull.d_yaw * r
+           - hull.d_yaw_quadratic * np.abs(r) * r + n_h)
+    inv = hull.mass_matrix_inv
+    u_dot = inv[..., 0, 0] * f_x + r * v_c  # + nu_c_dot = [r v_c, -r u_c, 0]
+    v_dot = inv[..., 1, 1] * f_y + inv[..., 1, 2] * f_n - r * u_c
+    r_dot = inv[..., 2, 1] * f_y + inv[..., 2, 2] * f_n
+    return u_dot, v_dot, r_dot
+
+
+def body_acceleration(nu: np.ndarray, nu_c: np.ndarray, tau: np.ndarray, hull: HullArrays) -> np.ndarray:
+    """nu_dot (m/s^2, rad/s^2), (B, V, 3), from Fossen's equations in relative velocity (module doc).
+
+    Args:
+      nu: body velocities [u, v, r] (FRD), (B, V, 3).
+      nu_c: current velocity in the body frame [u_c, v_c, 0], (B, V, 3).
+      tau: external generalized forces (propulsion, wind, waves) [X, Y, N], (B, V, 3).
+      hull: the hull parameters.
+    """
+    return np.stack(acceleration_components(nu[..., 0], nu[..., 1], nu[..., 2], nu_c[..., 0], nu_c[..., 1],
+                                            tau[..., 0], tau[..., 1], tau[..., 2], hull), axis=-1)
+
+
+def damping_force(nu_r: np.ndarray, hull: HullArrays) -> np.ndarray:
+    """Total dissipative force D nu_r + d_nl(nu_r) - tau_crossflow (N, N, N·m), (..., 3).
+
+    Linear damping plus quadratic yaw damping d |r| r (Fossen's Otter) plus cross-flow drag.
+    """
+    force = np.stack([hull.d_surge * nu_r[..., 0], hull.d_sway * nu_r[..., 1],
+                      hull.d_yaw * nu_r[..., 2] + hull.d_yaw_quadratic * np.abs(nu_r[..., 2]) * nu_r[..., 2]],
+                     axis=-1)
+    return force - crossflow_drag(nu_r, hull)

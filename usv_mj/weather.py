@@ -1,0 +1,121 @@
+"""Wind and wave drift as seeded stochastic disturbances, scaled by a sea-state code.
+
+* Sea state (WMO code 0-9) gives a significant wave height H_s (middle of the code's band) and, for a
+  fully developed Pierson-Moskowitz sea, the wind speed U = sqrt(g H_s / 0.21) and peak period
+  T_p = 2 pi U / (0.877 g) (Fossen 2021, §10.2.1).
+* Wind force (Fossen 2021, eq. 10.10 with eq. 10.13's coefficient shapes): with the relative air
+  velocity w = v_wind - v_vessel in the body frame, speed V and flow angle beta = atan2(w_y, w_x),
+  X = q c_x A_F cos(beta), Y = q c_y A_L sin(beta), N = q c_n A_L L sin(2 beta), q = 0.5 rho_a V^2.
+  Gusts: a first-order Gauss-Markov variation of the wind speed (std = gust_intensity * U).
+* Wave drift: a small vessel in waves much longer than itself drifts with the Stokes surface drift
+  u_s = omega_p k_p a^2 (Kenyon 1969), a = H_s / (2 sqrt 2), k_p = omega_p^2 / g, toward the wave
+  direction (= downwind). It enters the hydrodynamics as an extra current.
+
+Wind direction follows the meteorological convention: the direction it blows **from**, degrees
+clockwise from north; the waves run downwind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from usv_mj import rng
+
+GRAVITY = 9.81
+RHO_AIR = 1.225  # kg/m^3
+#: Middle of each WMO sea-state band of significant wave height (m).
+SEA_STATE_HS = (0.0, 0.05, 0.3, 0.875, 1.875, 3.25, 5.0, 7.5, 11.5, 14.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class WeatherConfig:
+    sea_state: int = 0
+    """WMO sea-state code, 0 (calm, glassy) to 9 (phenomenal)."""
+    wind_from_deg: float = 0.0
+    """Direction the wind blows from (deg, clockwise from north)."""
+    gust_intensity: float = 0.15
+    """Std of the gust speed as a fraction of the mean wind speed."""
+    gust_time_constant: float = 20.0
+    """Correlation time of gusts (s)."""
+    c_x: float = 0.7
+    c_y: float = 0.8
+    c_n: float = 0.1
+    """Wind coefficients (Fossen 2021, eq. 10.13 ranges: c_x 0.5-0.9, c_y 0.7-0.95, c_n 0.05-0.2)."""
+
+    def __post_init__(self) -> None:
+        if self.sea_state not in range(10):
+            raise ValueError(f"WeatherConfig.sea_state = {self.sea_state!r} must be an integer in 0..9 (WMO code)")
+        if not np.isfinite(self.wind_from_deg):
+            raise ValueError("WeatherConfig.wind_from_deg must be finite")
+        if not 0.0 <= self.gust_intensity <= 1.0:
+            raise ValueError(f"WeatherConfig.gust_intensity = {self.gust_intensity!r} must be in [0, 1]")
+        if not self.gust_time_constant > 0:
+            raise ValueError("WeatherConfig.gust_time_constant must be > 0 s")
+
+    @property
+    def significant_wave_height(self) -> float:
+        return SEA_STATE_HS[self.sea_state]
+
+    @property
+    def wind_speed(self) -> float:
+        """Mean wind speed of a fully developed sea of this height (m/s)."""
+        return float(np.sqrt(GRAVITY * self.significant_wave_height / 0.21))
+
+    @property
+    def stokes_drift(self) -> float:
+        """Surface Stokes drift speed (m/s)."""
+        if self.wind_speed == 0.0:
+            return 0.0
+        omega = 0.877 * GRAVITY / self.wind_speed
+        amplitude = self.significant_wave_height / (2.0 * np.sqrt(2.0))
+        return float(omega * (omega**2 / GRAVITY) * amplitude**2)
+
+
+class Weather:
+    """Batched wind and wave drift; gusts advance once per control step."""
+
+    def __init__(self, config: WeatherConfig, num_sims: int | np.ndarray, seed: int = 0):
+        self.config = config
+        self._key = rng.stream_key(seed, "gust")
+        self._sims = np.arange(num_sims) if np.ndim(num_sims) == 0 else np.asarray(num_sims)
+        num_sims = len(self._sims)
+        self._gust = np.zeros(num_sims)
+        self._counter = 0
+        toward = np.deg2rad(config.wind_from_deg + 180.0)
+        self._toward = np.array([np.cos(toward), np.sin(toward)])  # unit NED vector downwind
+
+    def advance(self, dt: float) -> None:
+        if self.config.wind_speed == 0.0 or self.config.gust_intensity == 0.0:
+            return
+        a = np.exp(-dt / self.config.gust_time_constant)
+        w = rng.normal(self._key, self._sims, self._counter)
+        self._counter += 1
+        self._gust = a * self._gust + self.config.gust_intensity * self.config.wind_speed * np.sqrt(1 - a * a) * w
+
+    def wind_velocity(self) -> np.ndarray:
+        """Wind velocity NED (m/s), (B, 2)."""
+        speed = np.maximum(self.config.wind_speed + self._gust, 0.0)
+        return speed[:, None] * self._toward
+
+    def drift_velocity(self) -> np.ndarray:
+        """Wave (Stokes) drift velocity NED (m/s), (2,)."""
+        return self.config.stokes_drift * self._toward
+
+    def wind_components(self, u, v, cos_psi, sin_psi, hull) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Wind force (X, Y, N) in the body frame (N, N, N·m) on vessels with body velocity u, v (B, V)."""
+        wind = self.wind_velocity()[:, None, :]  # (B, 1, 2) NED
+        w_x = cos_psi * wind[..., 0] + sin_psi * wind[..., 1] - u
+        w_y = -sin_psi * wind[..., 0] + cos_psi * wind[..., 1] - v
+        q = 0.5 * RHO_AIR * (w_x**2 + w_y**2)
+        beta = np.arctan2(w_y, w_x)
+        cfg = self.config
+        return (q * cfg.c_x * hull.frontal_area * np.cos(beta), q * cfg.c_y * hull.lateral_area * np.sin(beta),
+                q * cfg.c_n * hull.lateral_area * hull.length * np.sin(2.0 * beta))
+
+    def wind_force(self, nu: np.ndarray, psi: np.ndarray, hull) -> np.ndarray:
+        """Wind force [X, Y, N] in the body frame (N, N, N·m), (B, V, 3)."""
+        if self.config.wind_speed == 0.0:
+            return np.zeros(nu.shape)
+        return np.stack(self.wind_components(nu[..., 0], nu[..., 1], np.cos(psi), np.sin(psi), hull), axis=-1)
