@@ -1,0 +1,18 @@
+# Sourced by ./usv-mj and ./run-tests: create or reuse .venv and install the project into it.
+# Reinstalls when pyproject.toml changes (its hash is kept in .venv/.usv-mj-installed).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${USV_MJ_VENV:-$ROOT/.venv}"
+PYTHON="${PYTHON:-python3}"
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "usv-mj: creating virtual environment in $VENV" >&2
+  "$PYTHON" -m venv "$VENV"
+fi
+stamp="$VENV/.usv-mj-installed"
+want="$(sha256sum "$ROOT/pyproject.toml" | cut -d' ' -f1)"
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  echo "usv-mj: installing the project and its pinned dependencies (first run takes a few minutes)" >&2
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$ROOT[test]" >&2
+  echo "$want" > "$stamp"
+fi
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
