@@ -12,7 +12,10 @@ stamp="$VENV/.usv-mj-installed"
 want="$(sha256sum "$ROOT/pyproject.toml" | cut -d' ' -f1)"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "usv-mj: installing the project and its pinned dependencies (first run takes a few minutes)" >&2
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$ROOT[test]" >&2
+  # (this machine's pip config names local package folders that may be missing: drop those warnings)
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$ROOT[test]" 2>&1 \
+    | grep -v "is ignored: it is neither a file nor a directory" >&2 || true
+  "$VENV/bin/python" -c "import usv_mj, mujoco, torch" || { echo "usv-mj: installation failed" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
 export MUJOCO_GL="${MUJOCO_GL:-egl}"

@@ -35,7 +35,7 @@ from usv_mj.world import World, WorldConfig
 
 TRIALS = ("speed", "turning", "zigzag", "drift")
 #: Default durations of the Otter (s); other vessels scale them by sqrt(L / 2 m).
-BASE_DURATION = {"speed": 40.0, "turning": 120.0, "zigzag": 150.0, "drift": 60.0}
+BASE_DURATION = {"speed": 40.0, "turning": 120.0, "zigzag": 80.0, "drift": 60.0}
 #: Default commands (normalised actions [δ, τ]) when neither shaft speeds nor an action is given.
 DEFAULT_ACTION = {"speed": (0.0, 1.0), "turning": (0.3, 0.7), "zigzag": (0.5, 0.5), "drift": (0.0, 0.0)}
 ZIGZAG_RUN_UP = 30.0  # s, for the Otter

@@ -94,10 +94,11 @@ def _run_all(args, vessels, options) -> int:
             for result in results:
                 print("   " + _format(result.report()))
     write_json(folder / "report.json", report)
+    (folder / "summary.md").write_text(summary_table(report))
     if args.json:
         print(json.dumps(to_jsonable(report)))
     else:
-        print(f"run folder: {folder} (report.json, <vessel>_<trial>.csv, <trial>.png)")
+        print(f"run folder: {folder} (report.json, summary.md, <vessel>_<trial>.csv, <trial>.png)")
     return 0
 
 
@@ -106,3 +107,24 @@ def _format(report: dict) -> str:
     values = ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in report.items()
                        if k not in skip)
     return f"{report['vessel']:>9} {report['trial']}: {values}"
+
+
+SUMMARY_COLUMNS = [("speed", "u", "speed u (m/s)"), ("speed", "t63", "t63 (s)"), ("speed", "t90", "t90 (s)"),
+                   ("turning", "r_deg_s", "turn r (deg/s)"), ("turning", "radius", "radius (m)"),
+                   ("turning", "advance", "advance (m)"), ("turning", "tactical_diameter", "tactical diam. (m)"),
+                   ("zigzag", "first_overshoot_deg", "1st overshoot (deg)"),
+                   ("zigzag", "second_overshoot_deg", "2nd overshoot (deg)"),
+                   ("drift", "ground_speed", "drift speed (m/s)"), ("drift", "course_deg", "drift course (deg)")]
+
+
+def summary_table(report: dict) -> str:
+    """A Markdown table of the key figures of every vessel (rows) and trial (columns)."""
+    header = "| vessel | " + " | ".join(label for _, _, label in SUMMARY_COLUMNS) + " |"
+    lines = [header, "|" + "---|" * (len(SUMMARY_COLUMNS) + 1)]
+    for vessel, trials in report.items():
+        cells = []
+        for trial, key, _ in SUMMARY_COLUMNS:
+            value = trials.get(trial, {}).get(key)
+            cells.append("—" if value is None else f"{value:.3g}" if abs(value) < 100 else f"{value:.0f}")
+        lines.append(f"| {vessel} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
