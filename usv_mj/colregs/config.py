@@ -22,7 +22,7 @@ class ColregsConfig:
     """Encounter classification, persistence and compliance thresholds (COLREGs Rules 8 and 13-17).
 
     The defaults are our choices for small USVs at 5-20 kn in a 1 km map (paper Table 4); the paper gives
-    only the 60 s TCPA spawning filter, which ``tcpa_threshold_s`` reuses.
+    only the 60 s TCPA spawning filter (``tcpa_threshold_s`` doubles it).
     """
 
     head_on_half_width_deg: float = 6.0
@@ -37,10 +37,12 @@ class ColregsConfig:
     dcpa_threshold_m: float = 100.0
     """Risk of collision (Rule 7) needs ``dcpa`` below this (m). Allowed (0, inf)."""
 
-    tcpa_threshold_s: float = 60.0
-    """Risk of collision needs ``0 <= tcpa`` below this (s); 60 s as the paper's spawning filter (Table 4)."""
+    tcpa_threshold_s: float = 120.0
+    """Risk of collision needs ``0 <= tcpa`` below this (s). 120 s: twice the paper's 60 s spawning filter
+    (Table 4), so that a situation is recognised early enough for the early action of Rule 16 (at a 10 m/s
+    closing speed, 1.2 km)."""
 
-    detection_range_m: float = 500.0
+    detection_range_m: float = 1000.0
     """Targets farther than this (m) are never classified. Allowed (0, inf)."""
 
     clear_distance_m: float = 150.0
