@@ -191,3 +191,25 @@ def test_reset_redraws_the_domain_of_the_reset_sims_only():
     expected = RandomizationConfig.standard().sample(9, np.array([1]), 1, episode=1)
     np.testing.assert_array_equal(world.domain["latency"][1], expected["latency"][0])
     assert world.sensors.latency[1] == expected["latency"][0]
+
+
+def test_assign_vessels_gives_each_sim_its_own_class_per_slot():
+    """A sim whose slot is reassigned to the ferry moves exactly like a world built with the ferry there."""
+    otter, workboat, ferry = get_vessel("otter"), get_vessel("workboat"), get_vessel("ferry")
+    mixed = World([otter, workboat], num_sims=3)
+    mixed.assign_vessels([1], [[otter, ferry]])
+    mixed.reset(eta=np.array([[0.0, 0.0, 0.0], [0.0, 500.0, 0.0]]))
+    reference = World([otter, ferry], num_sims=1)
+    reference.reset(eta=np.array([[0.0, 0.0, 0.0], [0.0, 500.0, 0.0]]))
+    for _ in range(50):
+        mixed.step(action=np.tile([0.3, 0.9], (3, 2, 1)))
+        reference.step(action=np.tile([0.3, 0.9], (1, 2, 1)))
+    np.testing.assert_allclose(mixed.eta()[1], reference.eta()[0], rtol=1e-12, atol=1e-9)
+    assert not np.allclose(mixed.eta()[0, 1], mixed.eta()[1, 1])  # sim 0 still has the workboat
+    # MuJoCo's model of sim 1 has the ferry's mass and geometry in slot 1.
+    model = mixed.batch.get_model(1)
+    body = model.body("v1_hull").id
+    assert model.body_mass[body] == pytest.approx(ferry.mass)
+    pontoon = model.geom("v1_pontoon_port").id
+    np.testing.assert_allclose(model.geom_size[pontoon], reference.model.geom_size[pontoon])
+    assert mixed.slot_params[1][1].name == "ferry"

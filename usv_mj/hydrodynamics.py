@@ -89,12 +89,13 @@ class HullArrays:
             getattr(self, field.name)[rows] = getattr(other, field.name)
 
     @classmethod
-    def from_params(cls, vessels: Sequence[VesselParams], num_sims: int,
+    def from_params(cls, vessels: Sequence[VesselParams] | Sequence[Sequence[VesselParams]], num_sims: int,
                     scales: dict[str, np.ndarray] | None = None) -> HullArrays:
         """Hull arrays for ``num_sims`` sims of the vessel slots ``vessels``.
 
         Args:
-          vessels: one parameter set per vessel slot (V).
+          vessels: one parameter set per vessel slot (V), shared by every sim; or a table of B rows of V
+            parameter sets, a class per sim and slot.
           num_sims: B.
           scales: optional multiplicative factors per name of :data:`SCALE_NAMES`, each (B, V). Mass
             scales the rigid-body mass, inertia the rigid-body yaw inertia, added_mass all added-mass
@@ -105,9 +106,15 @@ class HullArrays:
         unknown = set(scales) - set(SCALE_NAMES)
         if unknown:
             raise ValueError(f"unknown hull scale(s) {sorted(unknown)}; allowed: {SCALE_NAMES}")
-        shape = (num_sims, len(vessels))
+        table = [list(row) for row in vessels] if vessels and not isinstance(vessels[0], VesselParams) else None
+        num_vessels = len(table[0]) if table else len(vessels)
+        shape = (num_sims, num_vessels)
+        if table is not None and (len(table) != num_sims or any(len(row) != num_vessels for row in table)):
+            raise ValueError(f"a vessel table must have {num_sims} rows of {num_vessels} vessels")
 
         def column(name: str) -> np.ndarray:
+            if table is not None:
+                return np.array([[getattr(p, name) for p in row] for row in table], dtype=float)
             return np.broadcast_to(np.array([getattr(p, name) for p in vessels], dtype=float), shape).copy()
 
         def factor(name: str) -> np.ndarray:

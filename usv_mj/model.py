@@ -54,15 +54,30 @@ class PhysicsConfig:
         return int(round(self.control_timestep / self.timestep))
 
 
+def geometry_scale(params: VesselParams) -> tuple[float, float, float]:
+    """Scale factors (x, y, z) of the parent hull's geometry for a vessel class: length, beam, length."""
+    sx, sy = params.length / PARENT_LENGTH, params.beam / PARENT_BEAM
+    return sx, sy, sx
+
+
+def scale_geom(pos, size, geom_type: int, scale: tuple[float, float, float]) -> tuple[list, list]:
+    """A parent-hull geom's position and size for the geometry scale (x, y, z).
+
+    Boxes scale their half-extents per axis; a cylinder's size is [radius, half-height, unused].
+    """
+    sx, sy, sz = scale
+    scaled_pos = [pos[0] * sx, pos[1] * sy, pos[2] * sz]
+    if geom_type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return scaled_pos, [size[0] * sx, size[1] * sz, size[2]]
+    return scaled_pos, [size[0] * sx, size[1] * sy, size[2] * sz]
+
+
 def _vessel_spec(params: VesselParams) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(PARENT_HULL_XML))
     hull = spec.body("hull")
-    sx, sy = params.length / PARENT_LENGTH, params.beam / PARENT_BEAM
-    sz = sx
+    sx, sy, sz = scale = geometry_scale(params)
     for geom in hull.geoms:
-        geom.pos = [geom.pos[0] * sx, geom.pos[1] * sy, geom.pos[2] * sz]
-        geom.size = [geom.size[0] * sx, geom.size[1] * (sx if geom.type == mujoco.mjtGeom.mjGEOM_CYLINDER else sy),
-                     geom.size[2] * sz]
+        geom.pos, geom.size = scale_geom(list(geom.pos), list(geom.size), geom.type, scale)
     for site in hull.sites:
         site.pos = [site.pos[0] * sx, site.pos[1] * sy, site.pos[2] * sz]
     for camera in hull.cameras:

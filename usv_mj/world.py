@@ -27,7 +27,7 @@ import numpy as np
 from usv_mj import frames
 from usv_mj.currents import CurrentConfig, CurrentField
 from usv_mj.hydrodynamics import HullArrays, acceleration_components, propulsion_components
-from usv_mj.model import PhysicsConfig, build_model, vessel_prefix
+from usv_mj.model import PhysicsConfig, build_model, geometry_scale, vessel_prefix
 from usv_mj.randomization import RandomizationConfig
 from usv_mj.sensors import SensorConfig, SensorReading, Sensors
 from usv_mj.vessels.allocation import action_to_shaft_speeds
@@ -82,6 +82,9 @@ class World:
         nthread = nthread or min(self.num_sims, os.cpu_count() or 1)
         self.batch = mujoco.batch.Batch(self.model, nsim=self.num_sims, nthread=nthread)
 
+        self.slot_params = [self.vessels] * self.num_sims
+        """The vessel class of each slot of each sim (B rows of V), see :meth:`assign_vessels`."""
+        self._custom_classes = False
         self.hull = HullArrays.from_params(self.vessels, self.num_sims)
         self.current = CurrentField(self.config.current, self.sim_ids, seed)
         self.weather = Weather(self.config.weather, self.sim_ids, seed)
@@ -103,17 +106,28 @@ class World:
 
     # ----------------------------------------------------------------------------------------------
     # Model parameters per sim.
-    def _randomize(self, ids: np.ndarray) -> None:
+    def assign_vessels(self, ids: Sequence[int], vessels: Sequence[Sequence[VesselParams]]) -> None:
+        """Give sims ``ids`` their own vessel class per slot (one row of V parameter sets per sim).
+
+        The hull arrays, MuJoCo masses, inertias, shaft lags and hull geometry of those sims follow; the
+        sims' domain draws (if any) apply on top. Call :meth:`reset` for them afterwards.
+        """
+        ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+        rows = [tuple(row) for row in vessels]
+        if len(rows) != len(ids) or any(len(row) != self.num_vessels for row in rows):
+            raise ValueError(f"assign_vessels needs {len(ids)} rows of {self.num_vessels} VesselParams")
+        for sim, row in zip(ids, rows):
+            self.slot_params[sim] = row
+        self._custom_classes = True
+        self._randomize(ids, redraw=False)
+
+    def _randomize(self, ids: np.ndarray, redraw: bool = True) -> None:
         """Draw the domain of sims ``ids`` for their current episode and apply it everywhere."""
         randomization = self.config.randomization
-        if randomization.enabled:
+        if randomization.enabled and redraw:
             draws = randomization.sample(self.seed, self.sim_ids[ids], self.num_vessels, self.episode[ids])
             for name, values in draws.items():
                 self.domain.setdefault(name, np.zeros((self.num_sims, *values.shape[1:])))[ids] = values
-            scales = {k: v for k, v in draws.items() if k in RandomizationConfig.HULL}
-            if scales:
-                self.hull.assign_rows(ids, HullArrays.from_params(self.vessels, len(ids), scales))
-                self._write_model_parameters(ids)
             if "current_speed" in draws:
                 self.current.mean_speed[ids] = draws["current_speed"]
             if "current_direction_deg" in draws:
@@ -122,24 +136,51 @@ class World:
                 self.sensors.latency[ids] = draws["latency"]
             if "noise_scale" in draws:
                 self.sensors.noise_scale[ids] = draws["noise_scale"]
+        scales = {k: v[ids] for k, v in self.domain.items() if k in RandomizationConfig.HULL}
+        if scales or self._custom_classes:
+            table = [self.slot_params[i] for i in ids]
+            self.hull.assign_rows(ids, HullArrays.from_params(table, len(ids), scales))
+            self._write_model_parameters(ids)
         self._inertia_origin = self.hull.inertia_cg + self.hull.mass * self.hull.x_g**2
         # Shaft state at mid-step under MuJoCo's exact first-order filter: act + (ctrl - act) * this.
         self._half_step_filter = (1.0 - np.exp(-0.5 * self.dt / self.hull.shaft_time_constant))[..., None]
 
     def _write_model_parameters(self, ids: np.ndarray) -> None:
-        """Write the randomised masses, inertias and shaft lags of sims ``ids`` into their MuJoCo models."""
-        bodies = [self.model.body(vessel_prefix(i) + "hull").id for i in range(self.num_vessels)]
+        """Write the masses, inertias, shaft lags (and hull geometry) of sims ``ids`` into their MuJoCo models."""
+        model, hull = self.model, self.hull
+        bodies = [model.body(vessel_prefix(i) + "hull").id for i in range(self.num_vessels)]
         mass = self.batch.expand("body_mass")
         inertia = self.batch.expand("body_inertia")
         dynprm = self.batch.expand("actuator_dynprm")
-        hull = self.hull
-        nominal_mass = self.model.body_mass[bodies]
         for j, body in enumerate(bodies):  # a loop over vessel slots (V), vectorized over sims
-            mass[ids, body] = hull.mass[ids, j]
-            inertia[ids, body, :2] = self.model.body_inertia[body, :2] * (hull.mass[ids, j] / nominal_mass[j])[:, None]
+            # Roll and pitch inertias do not enter the planar dynamics: box estimates, as in model.py.
+            length, beam = hull.length[ids, j], np.array([self.slot_params[i][j].beam for i in ids])
+            inertia[ids, body, 0] = hull.mass[ids, j] * beam**2 / 12.0
+            inertia[ids, body, 1] = hull.mass[ids, j] * length**2 / 12.0
             inertia[ids, body, 2] = hull.inertia_cg[ids, j]
+            mass[ids, body] = hull.mass[ids, j]
             dynprm[ids, 2 * j, 0] = dynprm[ids, 2 * j + 1, 0] = hull.shaft_time_constant[ids, j]
+        if self._custom_classes:
+            self._write_geometry(ids, bodies)
         self.batch.set_const(ids)
+
+    def _write_geometry(self, ids: np.ndarray, bodies: list[int]) -> None:
+        """Scale each slot's hull geoms (and the CG offset) to the class of each sim ``ids``."""
+        model = self.model
+        geom_pos, geom_size = self.batch.expand("geom_pos"), self.batch.expand("geom_size")
+        geom_rbound, body_ipos = self.batch.expand("geom_rbound"), self.batch.expand("body_ipos")
+        for j, body in enumerate(bodies):
+            nominal = np.array(geometry_scale(self.vessels[j]))
+            ratio = np.array([geometry_scale(self.slot_params[i][j]) for i in ids]) / nominal  # (n, 3)
+            for geom in np.flatnonzero(model.geom_bodyid == body):
+                geom_pos[ids, geom] = model.geom_pos[geom] * ratio
+                if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                    size_ratio = ratio[:, [0, 2, 2]]
+                else:
+                    size_ratio = ratio
+                geom_size[ids, geom] = model.geom_size[geom] * size_ratio
+                geom_rbound[ids, geom] = model.geom_rbound[geom] * size_ratio.max(axis=1)
+            body_ipos[ids, body, 0] = self.hull.x_g[ids, j]
 
     @property
     def time(self) -> np.ndarray:
