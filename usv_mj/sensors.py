@@ -83,7 +83,8 @@ class Sensors:
         self._history[0] = np.concatenate([eta_unwrapped, nu], axis=-1)
         self._step += 1
 
-    def read(self) -> SensorReading:
+    def read(self, advance: np.ndarray | None = None) -> SensorReading:
+        """The delayed, noisy reading of every sim; ``advance`` (B,) bool limits whose noise counters move on."""
         lag = self.latency / self.dt
         j0 = np.floor(lag).astype(np.int64)
         frac = (lag - j0)[:, None, None]
@@ -97,7 +98,7 @@ class Sensors:
                           cfg.sigma_velocity, cfg.sigma_velocity, np.deg2rad(cfg.sigma_yaw_rate_deg)])
         if sigma.any():
             noise = rng.normal(self._key, self._sims, self._draws, state.shape[1:])
-            self._draws += 1
+            self._draws += 1 if advance is None else np.asarray(advance, dtype=np.int64)
             state = state + noise * sigma * self.noise_scale[:, None, None]
         eta = state[..., :3].copy()
         eta[..., 2] = wrap_pi(eta[..., 2])

@@ -1,0 +1,72 @@
+"""Task configuration and the task registry (dm_control-suite style: one name, one config)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from usv_mj.colregs import ColregsConfig
+from usv_mj.model import PhysicsConfig
+from usv_mj.randomization import RandomizationConfig
+from usv_mj.tasks.rewards import RewardConfig
+from usv_mj.trg import TRGConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """One task: where its scenarios come from and how an episode is scored and ended."""
+
+    name: str
+    distribution: str
+    """Scenario distribution (:data:`usv_mj.scenarios.DISTRIBUTIONS`)."""
+    max_traffic: int = 12
+    """Traffic vessel slots per sim; a scenario with more keeps its first ``max_traffic`` vessels."""
+    max_obstacles: int = 10
+    """Static-obstacle entity slots in the observation and the TRG: the nearest circles and polygon points."""
+    time_limit_s: float = 400.0
+    """Episodes end (truncated) after this long (s)."""
+    waypoint_radius_m: float = 40.0
+    """A waypoint counts as reached within this distance (m); the last one is the goal."""
+    perception_range_m: float = 1000.0
+    """Vessels and obstacles beyond this range (m) are not observed."""
+    observe_truth: bool = False
+    """Observe the true state instead of the noisy, delayed sensor reading (for debugging and oracles)."""
+    reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
+    trg: TRGConfig = dataclasses.field(default_factory=TRGConfig)
+    colregs: ColregsConfig = dataclasses.field(default_factory=ColregsConfig)
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.max_traffic, int) or not 1 <= self.max_traffic <= 64:
+            raise ValueError(f"TaskConfig.max_traffic = {self.max_traffic!r} must be an integer in [1, 64]")
+        if not isinstance(self.max_obstacles, int) or not 0 <= self.max_obstacles <= 64:
+            raise ValueError(f"TaskConfig.max_obstacles = {self.max_obstacles!r} must be an integer in [0, 64]")
+        for name in ("time_limit_s", "waypoint_radius_m", "perception_range_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0 < value < 1e6):
+                raise ValueError(f"TaskConfig.{name} = {value!r} must be in (0, 1e6)")
+
+    def replace(self, **changes) -> TaskConfig:
+        return dataclasses.replace(self, **changes)
+
+
+_TASKS = {
+    "open_ocean": TaskConfig("open_ocean", "fleet_a"),
+    "port": TaskConfig("port", "fleet_b"),
+    "adversarial": TaskConfig("adversarial", "fleet_c"),
+    "heavy": TaskConfig("heavy", "task_heavy", waypoint_radius_m=10.0, time_limit_s=400.0),
+    "all_aggressive": TaskConfig("all_aggressive", "task_all_aggressive"),
+    "edge_case": TaskConfig("edge_case", "edge_cases"),
+    "mixed": TaskConfig("mixed", "mixed"),
+    "crossing": TaskConfig("crossing", "crossing", max_traffic=2),
+}
+
+#: Names of the registered tasks.
+TASK_NAMES = tuple(_TASKS)
+
+
+def task_config(name: str, **overrides) -> TaskConfig:
+    """A fresh config of a registered task, with optional field overrides."""
+    if name not in _TASKS:
+        raise ValueError(f"Task {name!r} not found. Available tasks: {', '.join(TASK_NAMES)}")
+    return _TASKS[name].replace(**overrides) if overrides else _TASKS[name]
