@@ -5,5 +5,9 @@
 
 from usv_mj.tasks.config import TASK_NAMES, TaskConfig, task_config
 from usv_mj.tasks.core import OUTCOMES, MaritimeEnv, StepResult
+from usv_mj.tasks.registry import ALL_TASKS, get_config, load, register
 
-__all__ = ["OUTCOMES", "TASK_NAMES", "MaritimeEnv", "StepResult", "TaskConfig", "task_config"]
+__all__ = [
+    "ALL_TASKS", "OUTCOMES", "TASK_NAMES", "MaritimeEnv", "StepResult", "TaskConfig", "get_config", "load", "register",
+    "task_config",
+]

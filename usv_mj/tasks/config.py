@@ -27,7 +27,9 @@ class TaskConfig:
     waypoint_radius_m: float = 40.0
     """A waypoint counts as reached within this distance (m); the last one is the goal."""
     perception_range_m: float = 1000.0
-    """Vessels and obstacles beyond this range (m) are not observed."""
+    """Vessels beyond this range (m) are not observed."""
+    obstacle_range_m: float = 300.0
+    """Static obstacles whose surface is farther than this (m) are not observed."""
     observe_truth: bool = False
     """Observe the true state instead of the noisy, delayed sensor reading (for debugging and oracles)."""
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
@@ -41,7 +43,7 @@ class TaskConfig:
             raise ValueError(f"TaskConfig.max_traffic = {self.max_traffic!r} must be an integer in [1, 64]")
         if not isinstance(self.max_obstacles, int) or not 0 <= self.max_obstacles <= 64:
             raise ValueError(f"TaskConfig.max_obstacles = {self.max_obstacles!r} must be an integer in [0, 64]")
-        for name in ("time_limit_s", "waypoint_radius_m", "perception_range_m"):
+        for name in ("time_limit_s", "waypoint_radius_m", "perception_range_m", "obstacle_range_m"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and 0 < value < 1e6):
                 raise ValueError(f"TaskConfig.{name} = {value!r} must be in (0, 1e6)")

@@ -27,7 +27,7 @@ from usv_mj.tasks.geometry import circle_clearance, hulls_overlap, polygon_clear
 from usv_mj.tasks.observations import encode
 from usv_mj.tasks.perception import Perception, ground_velocity, nearest_obstacles
 from usv_mj.tasks.recorder import EpisodeBuffer
-from usv_mj.tasks.scene import SIZES, SceneArrays, scene_arrays
+from usv_mj.tasks.scene import SceneArrays, padded_sizes, scene_arrays
 from usv_mj.traffic import Archetype, TrafficController, hull_max_speed
 from usv_mj.trg import attention_adjacency, build_trg
 from usv_mj.vessels import get_vessel
@@ -84,7 +84,9 @@ class MaritimeEnv:
         self.ego_tracker = EncounterTracker(b, v - 1, config.colregs)  # on the perceived state: TRG, observation
         self.true_tracker = EncounterTracker(b, v - 1, config.colregs)  # on the true state: reward, compliance
         self.compliance = ComplianceRecorder(b, v - 1, config.colregs)
-        self.scene: SceneArrays = scene_arrays([self._scenario(i) for i in range(b)], config.max_traffic, SIZES)
+        self.scenarios = [self._scenario(i) for i in range(b)]
+        self._sizes = padded_sizes(self.scenarios)
+        self.scene: SceneArrays = scene_arrays(self.scenarios, config.max_traffic, self._sizes)
         self._buffers = [EpisodeBuffer() for _ in range(b)] if record else None
         self.records: list = []
         self._base_current = (np.zeros(b), np.zeros(b))  # each sim's scenario current (speed m/s, direction rad)
@@ -121,7 +123,12 @@ class MaritimeEnv:
         world, config = self.world, self.config
         for i in ids:
             self.scenarios[i] = self._scenario(i)
-        scene = scene_arrays([self.scenarios[i] for i in ids], config.max_traffic, SIZES)
+        new = [self.scenarios[i] for i in ids]
+        need = padded_sizes(new)
+        if any(need[k] > self._sizes[k] for k in need):  # rare: grow the padding and lay every sim out again
+            self._sizes = {k: max(need[k], self._sizes[k]) for k in need}
+            self.scene = scene_arrays(self.scenarios, config.max_traffic, self._sizes)
+        scene = scene_arrays(new, config.max_traffic, self._sizes)
         _assign_rows(self.scene, ids, scene)
         world.assign_vessels(ids, scene.vessels)
         hull = world.hull
@@ -250,7 +257,8 @@ class MaritimeEnv:
         circle = circle_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.circles,
                                   scene.circle_valid)
         polygon, _ = polygon_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.polygons,
-                                       scene.polygon_counts)
+                                       scene.polygon_counts, (scene.polygon_centre, scene.polygon_radius),
+                                       reach=self.config.reward.d_warn)
         obstacle_gap = np.minimum(circle.min(axis=1, initial=np.inf), polygon.min(axis=1, initial=np.inf))
         collided = (overlap & active).any(axis=1) | (obstacle_gap < 0.0)
         return vessel_gap, obstacle_gap, collided
@@ -298,9 +306,8 @@ class MaritimeEnv:
         ego_eta, ego_nu = eta[:, 0], nu[:, 0]
         visible = scene.active[:, 1:] & (t[:, None] >= scene.appear_time[:, 1:])
         in_range = np.linalg.norm(eta[:, 1:, :2] - ego_eta[:, None, :2], axis=-1) <= config.perception_range_m
-        centre, radius, valid, _ = nearest_obstacles(ego_eta[:, :2], scene.circles, scene.circle_valid, scene.polygons,
-                                                     scene.polygon_counts, config.max_obstacles,
-                                                     config.perception_range_m)
+        centre, radius, valid, _ = nearest_obstacles(ego_eta[:, :2], scene, config.max_obstacles,
+                                                     config.obstacle_range_m)
         perception = Perception(ego_eta, ego_nu, eta[:, 1:], nu[:, 1:], visible & in_range, centre, radius, valid)
         ego_velocity, vessel_velocity = perception.ego_velocity, perception.vessel_velocity
         code = self.ego_tracker.update(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2],

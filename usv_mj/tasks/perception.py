@@ -42,31 +42,36 @@ def ground_velocity(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return np.stack([c * nu[..., 0] - s * nu[..., 1], s * nu[..., 0] + c * nu[..., 1]], axis=-1)
 
 
-def nearest_obstacles(position: np.ndarray, circles: np.ndarray, circle_valid: np.ndarray, polygons: np.ndarray,
-                      polygon_counts: np.ndarray, slots: int, max_range: float):
-    """The ``slots`` nearest obstacle entities to ``position`` (B, 2) by surface distance.
+def nearest_obstacles(position: np.ndarray, scene, slots: int, max_range: float):
+    """The ``slots`` nearest obstacle entities to ``position`` (B, 2) by surface distance, within ``max_range``.
 
-    Circles enter with their centre and radius; each polygon with its boundary point nearest to ``position``
-    and radius 0. Returns centres (B, S, 2), radii (B, S), valid (B, S) and surface distances (B, S).
+    Circles enter with their centre and radius; each polygon near enough (bounding-circle test) with its
+    boundary point nearest to ``position`` and radius 0. Returns centres (B, S, 2), radii (B, S), valid (B, S)
+    and surface distances (B, S).
     """
     b = len(position)
+    if slots == 0:
+        return np.zeros((b, 0, 2)), np.zeros((b, 0)), np.zeros((b, 0), bool), np.zeros((b, 0))
+    circles = scene.circles
     centre_dist = np.linalg.norm(circles[..., :2] - position[:, None], axis=-1) - circles[..., 2]
-    circle_gap = np.where(circle_valid, centre_dist, np.inf)
-    poly_gap, poly_point = polygon_distance(position[:, None], polygons, polygon_counts)
-    poly_gap, poly_point = poly_gap[:, 0], poly_point[:, 0]
+    circle_gap = np.where(scene.circle_valid, centre_dist, np.inf)
+    if scene.polygons.shape[1]:
+        reach = np.linalg.norm(scene.polygon_centre - position[:, None], axis=-1) - scene.polygon_radius
+        poly_gap, poly_point = polygon_distance(position[:, None], scene.polygons, scene.polygon_counts,
+                                                candidate=reach <= max_range)
+        poly_gap, poly_point = poly_gap[:, 0], poly_point[:, 0]
+    else:
+        poly_gap, poly_point = np.zeros((b, 0)), np.zeros((b, 0, 2))
     centres = np.concatenate([circles[..., :2], poly_point], axis=1)
     radii = np.concatenate([circles[..., 2], np.zeros(poly_gap.shape)], axis=1)
     gaps = np.concatenate([circle_gap, poly_gap], axis=1)
-    if slots == 0:
-        return np.zeros((b, 0, 2)), np.zeros((b, 0)), np.zeros((b, 0), bool), np.zeros((b, 0))
+    if gaps.shape[1] < slots:  # fewer candidates than slots: pad with empty ones
+        pad = slots - gaps.shape[1]
+        centres = np.concatenate([centres, np.zeros((b, pad, 2))], 1)
+        radii = np.concatenate([radii, np.zeros((b, pad))], 1)
+        gaps = np.concatenate([gaps, np.full((b, pad), np.inf)], 1)
     order = np.argsort(gaps, axis=1, kind="stable")[:, :slots]
-    pick = lambda a: np.take_along_axis(a, order if a.ndim == 2 else order[..., None], axis=1)  # noqa: E731
-    gap = pick(gaps)
+    gap = np.take_along_axis(gaps, order, axis=1)
     valid = np.isfinite(gap) & (gap <= max_range)
-    out = [pick(centres), pick(radii), valid, gap]
-    if out[0].shape[1] < slots:  # fewer candidates than slots: pad
-        pad = slots - out[0].shape[1]
-        out = [np.concatenate([out[0], np.zeros((b, pad, 2))], 1), np.concatenate([out[1], np.zeros((b, pad))], 1),
-               np.concatenate([out[2], np.zeros((b, pad), bool)], 1),
-               np.concatenate([out[3], np.full((b, pad), np.inf)], 1)]
-    return tuple(out)
+    return (np.take_along_axis(centres, order[..., None], axis=1), np.take_along_axis(radii, order, axis=1), valid,
+            gap)

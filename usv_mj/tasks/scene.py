@@ -16,7 +16,7 @@ import numpy as np
 from usv_mj.colregs import Encounter
 from usv_mj.scenarios import ScenarioSpec
 from usv_mj.scenarios.events import CurrentSurge, GhostVessel, SensorDropout, SuddenSwerve
-from usv_mj.tasks.geometry import pad_polygons
+from usv_mj.tasks.geometry import bounding_circles, pad_polygons
 from usv_mj.traffic import ARCHETYPE_NAMES
 from usv_mj.vessels import get_vessel
 
@@ -44,6 +44,8 @@ class SceneArrays:
     circle_valid: np.ndarray  # (n, C)
     polygons: np.ndarray  # (n, P, K, 2)
     polygon_counts: np.ndarray  # (n, P)
+    polygon_centre: np.ndarray  # (n, P, 2) bounding circles
+    polygon_radius: np.ndarray  # (n, P) (-1 for empty slots)
     swerve_time: np.ndarray  # (n, V) s, inf if none
     swerve_speed: np.ndarray  # (n, V) m/s
     appear_time: np.ndarray  # (n, V) s: hidden from the sensors before this (0 if always visible)
@@ -62,6 +64,7 @@ def scene_arrays(scenarios: Sequence[ScenarioSpec], max_traffic: int, sizes: dic
         waypoints=np.zeros((n, sizes["M"], 2)), num_waypoints=np.zeros(n, np.int64),
         circles=np.zeros((n, sizes["C"], 3)), circle_valid=np.zeros((n, sizes["C"]), bool),
         polygons=np.zeros((n, sizes["P"], sizes["K"], 2)), polygon_counts=np.zeros((n, sizes["P"]), np.int64),
+        polygon_centre=np.zeros((n, sizes["P"], 2)), polygon_radius=np.zeros((n, sizes["P"])),
         swerve_time=np.full((n, v), np.inf), swerve_speed=np.zeros((n, v)), appear_time=np.zeros((n, v)),
         surge=np.array([[np.inf, np.inf, 0.0, 0.0]] * n), dropout=np.array([[np.inf, np.inf, 0.0]] * n),
         truncated_traffic=np.zeros(n, np.int64))
@@ -104,6 +107,7 @@ def scene_arrays(scenarios: Sequence[ScenarioSpec], max_traffic: int, sizes: dic
             _apply_event(out, b, event, max_traffic)
     polygons = [list(s.static_map.polygons) + list(s.static_map.coastlines) for s in scenarios]
     out.polygons, out.polygon_counts = pad_polygons(polygons, sizes["P"], sizes["K"])
+    out.polygon_centre, out.polygon_radius = bounding_circles(out.polygons, out.polygon_counts)
     return out
 
 
@@ -121,9 +125,19 @@ def _apply_event(out: SceneArrays, b: int, event, max_traffic: int) -> None:
         out.dropout[b] = [event.time_s, event.time_s + event.duration_s, ("all", "ego", "traffic").index(event.scope)]
 
 
-#: Padded sizes of the per-sim arrays, fixed so that arrays keep their shape across resets: waypoints M,
-#: circles C (Table 4: at most 30), polygons P and vertices per polygon K.
-SIZES = {"M": 32, "C": 40, "P": 16, "K": 64}
+def padded_sizes(scenarios: Sequence[ScenarioSpec]) -> dict[str, int]:
+    """The padded sizes that fit these scenarios: waypoints M, circles C, polygons P, vertices per polygon K.
+
+    They only ever grow (the caller keeps the maximum), so the arrays are rebuilt only when a new scenario needs
+    more room; open-water batches carry no polygon padding at all.
+    """
+    def most(values, floor):
+        return max([floor, *values])
+
+    polygons = [list(s.static_map.polygons) + list(s.static_map.coastlines) for s in scenarios]
+    return {"M": most([len(s.reference_path) for s in scenarios], 2), "C": most([len(s.static_map.circles)
+                                                                                  for s in scenarios], 1),
+            "P": most([len(p) for p in polygons], 0), "K": most([len(q) for p in polygons for q in p], 3)}
 
 
 ENCOUNTER_COUNT = len(Encounter)
