@@ -101,6 +101,7 @@ class MaritimeEnv:
         self._swerved = np.zeros((b, v), bool)
         self._last_reading = None
         self._observation: dict[str, np.ndarray] = {}
+        self._started = np.zeros(b, bool)  # sims that have played an episode: their next reset moves on
         self.reset()
 
     # ------------------------------------------------------------------------------------------------
@@ -115,6 +116,8 @@ class MaritimeEnv:
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
         if len(ids) == 0:
             return self._observation
+        self.episode[ids] += self._started[ids]
+        self._started[ids] = True
         self._start_episodes(ids)
         self._perceive(_mask(ids, self.num_envs), fresh=True)
         return self._observation
