@@ -35,3 +35,45 @@ def plot_trial(results: Sequence, path: str | Path, title: str | None = None) ->
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def plot_episodes(records: Sequence, path: str | Path, columns: int = 4) -> Path:
+    """Top-down tracks of recorded episodes (usv_mj.episode.EpisodeRecord): ego, traffic, obstacles, path."""
+    from matplotlib.patches import Circle, Polygon
+
+    count = len(records)
+    rows = max(1, -(-count // columns))
+    fig, axes = plt.subplots(rows, min(columns, max(count, 1)), figsize=(4.2 * min(columns, max(count, 1)), 4.2 * rows),
+                             squeeze=False)
+    for ax in axes.flat[count:]:
+        ax.axis("off")
+    colours = {"success": "tab:green", "collision": "tab:red", "timeout": "tab:orange", "out_of_bounds": "tab:purple"}
+    for ax, record in zip(axes.flat, records):
+        for north, east, radius in record.circles:
+            ax.add_patch(Circle((east, north), radius, color="0.55"))
+        for polygon in record.meta.get("polygons", []):
+            ax.add_patch(Polygon([(e, n) for n, e in polygon], closed=True, color="0.7"))
+        path_points = record.waypoints
+        start = record.eta[0, 0, :2]
+        ax.plot([start[1], *path_points[:, 1]], [start[0], *path_points[:, 0]], "k--", lw=0.8, label="reference path")
+        active = record.active.any(axis=0)
+        for slot in range(1, record.num_vessels):
+            if active[slot]:
+                ax.plot(record.eta[:, slot, 1], record.eta[:, slot, 0], color="tab:blue", lw=0.7, alpha=0.6)
+                ax.plot(record.eta[0, slot, 1], record.eta[0, slot, 0], ".", color="tab:blue", ms=4)
+        outcome = record.meta.get("outcome", "?")
+        ax.plot(record.eta[:, 0, 1], record.eta[:, 0, 0], color=colours.get(outcome, "k"), lw=1.6, label="ego")
+        ax.plot(*start[::-1], "k^", ms=6)
+        metrics = record.meta.get("metrics", {})
+        ax.set_title(f"ep {metrics.get('env', '?')}.{metrics.get('episode', '?')}: {outcome}, "
+                     f"min d {metrics.get('min_distance', float('nan')):.0f} m", fontsize=9)
+        h, w = record.meta.get("map_size", [1000.0, 1000.0])
+        ax.set(xlim=(0, w), ylim=(0, h), xlabel="east (m)", ylabel="north (m)")
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.2)
+    axes.flat[0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

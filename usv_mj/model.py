@@ -35,6 +35,9 @@ class PhysicsConfig:
     position error against an exact integration of Fossen's equations at millimetres over 120 s."""
     control_timestep: float = 0.1
     """Decision period (s); the paper's 10 Hz loop (§5.2.1)."""
+    contacts: bool = True
+    """MuJoCo contact detection between hulls. Tasks turn it off: they detect collisions themselves (exact hull
+    rectangles, usv_mj.tasks.geometry) and end the episode, so contact forces would never matter to the ego."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.timestep <= 0.05:
@@ -103,6 +106,8 @@ def build_spec(vessels: Sequence[VesselParams], physics: PhysicsConfig | None = 
     spec.option.timestep = physics.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.gravity = [0.0, 0.0, 0.0]  # planar model: no dof feels gravity
+    if not physics.contacts:
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
     world = spec.worldbody
     world.add_geom(name="sea", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], rgba=[0.05, 0.25, 0.45, 1],

@@ -8,13 +8,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering by default; must precede the first mujoco import
 
 #: Sub-command modules, in the order ``usv-mj --help`` lists them.
 COMMANDS = [
     "usv_mj.cli.maneuver",
     "usv_mj.cli.colregs",
     "usv_mj.cli.plan",
+    "usv_mj.cli.render",
+    "usv_mj.cli.scenarios",
 ]
 
 

@@ -35,7 +35,10 @@ class TaskConfig:
     reward: RewardConfig = dataclasses.field(default_factory=RewardConfig)
     trg: TRGConfig = dataclasses.field(default_factory=TRGConfig)
     colregs: ColregsConfig = dataclasses.field(default_factory=ColregsConfig)
-    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    physics: PhysicsConfig = dataclasses.field(default_factory=lambda: PhysicsConfig(timestep=0.05, contacts=False))
+    """Tasks step physics at 0.05 s (2 sub-steps per decision): the second-order sub-step keeps the position error
+    against an exact integration at about 1 cm over 120 s there (docs/physics.md), and it halves the cost of
+    stepping 13 vessels; contacts are off because the task detects collisions itself."""
     randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
 
     def __post_init__(self) -> None:
