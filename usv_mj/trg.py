@@ -168,7 +168,9 @@ def build_trg(
     tcpa, dcpa = cpa(position[:, :, None], velocity[:, :, None], position[:, None], velocity[:, None])
     surface = radius[:, :, None] + radius[:, None, :]  # only one side of a judged pair has a radius
     dcpa = np.maximum(dcpa - surface, 0.0)
-    gap = np.maximum(np.linalg.norm(position[:, None] - position[:, :, None], axis=-1) - surface, 0.0)
+    d_north = position[:, None, :, 0] - position[:, :, None, 0]
+    d_east = position[:, None, :, 1] - position[:, :, None, 1]
+    gap = np.maximum(np.hypot(d_north, d_east) - surface, 0.0)
 
     static = kind == EntityKind.OBSTACLE
     vessel = kind == EntityKind.VESSEL

@@ -71,14 +71,17 @@ def cpa(
     Returns:
         ``(tcpa, dcpa)`` in s and m, each shaped like the broadcast batch axes.
     """
-    r = np.asarray(p_tgt, float) - np.asarray(p_own, float)
-    v = np.asarray(v_tgt, float) - np.asarray(v_own, float)
-    r, v = np.broadcast_arrays(r, v)
-    vv = np.einsum("...i,...i->...", v, v)
+    p_own, p_tgt = np.asarray(p_own, float), np.asarray(p_tgt, float)
+    v_own, v_tgt = np.asarray(v_own, float), np.asarray(v_tgt, float)
+    # Written per component: no (..., 2) temporaries on the hot path (the TRG calls this on B x N x N pairs).
+    r_n, r_e = p_tgt[..., 0] - p_own[..., 0], p_tgt[..., 1] - p_own[..., 1]
+    v_n, v_e = v_tgt[..., 0] - v_own[..., 0], v_tgt[..., 1] - v_own[..., 1]
+    r_n, r_e, v_n, v_e = np.broadcast_arrays(r_n, r_e, v_n, v_e)
+    vv = v_n * v_n + v_e * v_e
     moving = vv >= eps * eps
-    tcpa = np.where(moving, -np.einsum("...i,...i->...", r, v) / np.where(moving, vv, 1.0), np.inf)
-    t = np.where(moving, tcpa, 0.0)[..., None]
-    dcpa = np.linalg.norm(r + v * t, axis=-1)
+    tcpa = np.where(moving, -(r_n * v_n + r_e * v_e) / np.where(moving, vv, 1.0), np.inf)
+    t = np.where(moving, tcpa, 0.0)
+    dcpa = np.hypot(r_n + v_n * t, r_e + v_e * t)
     return tcpa, dcpa
 
 

@@ -255,8 +255,15 @@ class MaritimeEnv:
         active = scene.active[:, 1:]
         gap = np.linalg.norm(eta[:, 1:, :2] - ego[:, None, :2], axis=-1)
         vessel_gap = np.where(active, gap, np.inf)
-        overlap = hulls_overlap(ego[:, None, :2], ego[:, None, 2], scene.length[:, :1], scene.beam[:, :1],
-                                eta[:, 1:, :2], eta[:, 1:, 2], scene.length[:, 1:], scene.beam[:, 1:])
+        # Hull rectangles can only overlap within half their summed diagonals: test those pairs exactly.
+        reach = 0.5 * (np.hypot(scene.length[:, :1], scene.beam[:, :1]) + np.hypot(scene.length[:, 1:], scene.beam[:, 1:]))
+        near = active & (gap < reach)
+        overlap = np.zeros_like(near)
+        if near.any():
+            sim, slot = np.nonzero(near)
+            overlap[sim, slot] = hulls_overlap(ego[sim, :2], ego[sim, 2], scene.length[sim, 0], scene.beam[sim, 0],
+                                               eta[sim, slot + 1, :2], eta[sim, slot + 1, 2], scene.length[sim, slot + 1],
+                                               scene.beam[sim, slot + 1])
         circle = circle_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.circles,
                                   scene.circle_valid)
         polygon, _ = polygon_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.polygons,

@@ -334,9 +334,11 @@ class TrafficBehavior:
         config = self.config
         give_way = _is_any(encounter, GIVE_WAY) & ~self.violating
         alteration = np.zeros(self.shape)
-        if give_way.any():
-            needed = self._needed_alteration(position, p_ego, v_ego, encounter)
-            alteration = np.where(give_way, np.maximum(self.alteration, needed), 0.0)
+        if give_way.any():  # only the give-way vessels: a handful of the B x V slots
+            sim, slot = np.nonzero(give_way)
+            needed = self._needed_alteration(position[sim, slot], p_ego[sim, 0], v_ego[sim, 0], encounter[sim, slot],
+                                             self.course[sim, slot], self.speed[sim, slot])
+            alteration[sim, slot] = np.maximum(self.alteration[sim, slot], needed)
         if config.stand_on_action_range_m > 0.0:
             tracker = self._tracker
             late = (_is_any(encounter, STAND_ON) & (tracker.range.reshape(self.shape) < config.stand_on_action_range_m)
@@ -350,8 +352,11 @@ class TrafficBehavior:
             course = np.where(self.violating, true_bearing(position, p_ego), course)
         return course, self.speed.copy()
 
-    def _needed_alteration(self, position, p_ego, v_ego, encounter) -> np.ndarray:
-        """Smallest candidate starboard alteration that passes the ego as the rules require, (B, V) rad.
+    def _needed_alteration(self, position, p_ego, v_ego, encounter, course, speed) -> np.ndarray:
+        """Smallest candidate starboard alteration that passes the ego as the rules require, (n,) rad.
+
+        Arguments are the n give-way vessels' positions (n, 2), the ego's position and velocity (n, 2), the
+        encounter codes, route courses and speeds (n,).
 
         For each candidate course χ = route course + a, at route speed and with the ego's velocity held, the
         CPA must be at least ``passing_distance_m`` away (or already past), with the ego to port at the CPA in a
@@ -359,10 +364,10 @@ class TrafficBehavior:
         candidate passes, the largest is taken.
         """
         candidates = self.config.alterations  # (K,)
-        chi = self.course[..., None] + candidates  # (B, V, K)
+        chi = course[..., None] + candidates  # (n, K)
         heading = np.stack([np.cos(chi), np.sin(chi)], axis=-1)
-        v_own = self.speed[..., None, None] * heading  # (B, V, K, 2)
-        p_own, p_tgt, v_tgt = position[:, :, None], p_ego[:, :, None], v_ego[:, :, None]
+        v_own = speed[..., None, None] * heading  # (n, K, 2)
+        p_own, p_tgt, v_tgt = position[:, None], p_ego[:, None], v_ego[:, None]
         tcpa, dcpa = cpa(p_own, v_own, p_tgt, v_tgt)
         ahead = (tcpa > 0.0) & np.isfinite(tcpa)
         r_cpa = (p_tgt - p_own) + (v_tgt - v_own) * np.where(ahead, tcpa, 0.0)[..., None]  # own -> ego at CPA
