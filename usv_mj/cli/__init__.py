@@ -20,6 +20,7 @@ COMMANDS = [
     "usv_mj.cli.plan",
     "usv_mj.cli.render",
     "usv_mj.cli.scenarios",
+    "usv_mj.cli.evaluate",
 ]
 
 

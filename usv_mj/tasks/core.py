@@ -33,7 +33,7 @@ from usv_mj.trg import attention_adjacency, build_trg
 from usv_mj.vessels import get_vessel
 from usv_mj.world import World, WorldConfig
 
-OUTCOMES = ("running", "success", "collision", "timeout", "out_of_bounds")
+OUTCOMES = ("running", "success", "collision", "timeout", "out_of_bounds", "aborted")
 
 
 @dataclasses.dataclass
@@ -102,6 +102,7 @@ class MaritimeEnv:
         self._last_reading = None
         self._observation: dict[str, np.ndarray] = {}
         self._started = np.zeros(b, bool)  # sims that have played an episode: their next reset moves on
+        self._counts: dict[str, np.ndarray] = {}  # per-episode sums of the counts passed to step()
         self.reset()
 
     # ------------------------------------------------------------------------------------------------
@@ -160,6 +161,8 @@ class MaritimeEnv:
         self._path_length[ids] = 0.0
         self._judged[ids] = self._passed[ids] = 0
         self._swerved[ids] = False
+        for values in self._counts.values():
+            values[ids] = 0.0
         distance = self._waypoint_distance(world.eta()[:, 0, :2])
         self._distance = np.where(mask, distance, self._distance)
         if self._buffers is not None:
@@ -168,11 +171,16 @@ class MaritimeEnv:
 
     # ------------------------------------------------------------------------------------------------
     def step(self, action: np.ndarray, proposal: np.ndarray | None = None,
-             barriers: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> StepResult:
+             barriers: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, abort: np.ndarray | None = None,
+             counts: dict[str, np.ndarray] | None = None) -> StepResult:
         """Advance every sim one control step with the ego actions ``action`` (B, 2) = [δ, τ] ∈ [-1, 1].
 
-        ``proposal`` (the policy's action before a safety shield) and ``barriers`` (shield_active (B,),
-        barrier centres (B, K, 2), radii (B, K)) are only recorded.
+        Args:
+          action: the applied ego actions.
+          proposal: the policy's actions before a safety shield (recorded only).
+          barriers: (shield_active (B,), barrier centres (B, K, 2), radii (B, K)) the shield enforced (recorded).
+          abort: (B,) bool: end these sims' episodes as "aborted" (Algorithm 2's MISSION ABORTED).
+          counts: per-step counts (B,) by name (e.g. shield interventions), summed per episode into its metrics.
         """
         action = np.asarray(action, dtype=float).reshape(self.num_envs, 2)
         if not np.isfinite(action).all():
@@ -218,7 +226,11 @@ class MaritimeEnv:
             "smooth": rewards.smooth(action, self._previous_action, rc),
         }
         self._previous_action = action.copy()
-        terminated = collided | goal | outside
+        aborted = np.zeros(self.num_envs, bool) if abort is None else np.asarray(abort, bool)
+        terminated = collided | goal | outside | aborted
+        for name, value in (counts or {}).items():
+            self._counts.setdefault(name, np.zeros(self.num_envs))
+            self._counts[name] += value
         truncated = ~terminated & (t >= self.config.time_limit_s)
         reward = rewards.total(terms, collided, goal, rc)
         for record in self.compliance.record(t, true_code, ego[:, :2], ego[:, 2], velocity[:, 0], eta[:, 1:, :2],
@@ -231,7 +243,7 @@ class MaritimeEnv:
         done = terminated | truncated
         episodes, final = [], None
         if done.any():
-            outcome = np.select([goal, collided, outside, truncated], [1, 2, 4, 3], 0)
+            outcome = np.select([collided, goal, outside, aborted, truncated], [2, 1, 4, 5, 3], 0)
             episodes = self._finish(np.flatnonzero(done), outcome)
             if self.auto_reset:
                 final = {k: v.copy() for k, v in self._observation.items()}
@@ -354,6 +366,8 @@ class MaritimeEnv:
                 "encounters_passed": int(self._passed[i]),
                 "ccr": float(self._passed[i] / self._judged[i]) if self._judged[i] else None,
                 "domain": {k: np.asarray(v[i]).tolist() for k, v in self.world.domain.items()},
+                "steps": int(round(self.world.time[i] / self.dt)),
+                **{name: float(values[i]) for name, values in self._counts.items()},
             }
             episodes.append(info)
             if self._buffers is not None:
