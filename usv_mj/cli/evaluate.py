@@ -28,6 +28,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=20, help="number of seeded episodes (default 20)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-envs", type=int, default=16, help="sims stepped together (default 16)")
+    parser.add_argument("--time-limit", type=float, help="episode time limit in s (default: the task's)")
     parser.add_argument("--out", type=Path, help="run folder (default runs/<command>-<timestamp>)")
     parser.add_argument("--json", action="store_true", help="print the aggregate as one JSON object")
 
@@ -56,7 +57,8 @@ def _run(args, task: str, shield: bool, record: bool, job: str):
     if args.episodes < 1:
         raise ValueError(f"--episodes = {args.episodes} must be >= 1")
     folder = create_run_dir(args.out, job)
-    config = task_config(task)
+    overrides = {} if args.time_limit is None else {"time_limit_s": args.time_limit}
+    config = task_config(task, **overrides)
     write_json(folder / "config.json", {"command": job, "task": task, "controller": args.controller,
                                         "shield": shield, "episodes": args.episodes, "seed": args.seed,
                                         "num_envs": args.num_envs, "task_config": _describe(config),
@@ -71,7 +73,7 @@ def _run(args, task: str, shield: bool, record: bool, job: str):
     started = time.perf_counter()
     episodes, records = run_deployment(task, args.episodes, args.seed, make_controller(args.controller),
                                        num_envs=args.num_envs, config=DeploymentConfig(shield=shield),
-                                       record=record, progress=progress)
+                                       record=record, progress=progress, **overrides)
     bar.close()
     with (folder / "episodes.jsonl").open("w") as handle:
         for info in episodes:

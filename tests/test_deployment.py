@@ -1,0 +1,74 @@
+"""Algorithm 2's deployment loop and the simulate / evaluate commands."""
+
+import json
+
+import numpy as np
+import pytest
+
+from usv_mj.cli import main
+from usv_mj.deployment import Deployment, DeploymentConfig, collision_risk
+from usv_mj.scenarios import generate
+from usv_mj.tasks import MaritimeEnv, task_config
+from usv_mj.tasks.perception import Perception
+
+
+def perception_of(ego, vessel, obstacle=None):
+    """A one-sim perception: ego and one vessel as (north, east, psi, u), optional circle (north, east, r)."""
+    eta = lambda s: np.array([[s[0], s[1], s[2]]])  # noqa: E731
+    nu = lambda s: np.array([[s[3], 0.0, 0.0]])  # noqa: E731
+    centre = np.zeros((1, 1, 2)) if obstacle is None else np.array([[obstacle[:2]]])
+    return Perception(eta(ego), nu(ego), eta(vessel)[:, None], nu(vessel)[:, None], np.array([[True]]), centre,
+                      np.array([[0.0 if obstacle is None else obstacle[2]]]), np.array([[obstacle is not None]]))
+
+
+def test_collision_risk_decays_with_tcpa_and_dcpa():
+    config = DeploymentConfig(risk_time_s=10.0, risk_distance_m=15.0)
+    length = np.array([[16.0, 12.0]])
+    # Head-on, 5 + 5 m/s closing from 100 m + the touching distance (14 m): tcpa = 11.4 s, dcpa = 0.
+    perception = perception_of((0, 0, 0, 5.0), (114.0, 0, np.pi, 5.0))
+    assert collision_risk(perception, config, length)[0] == pytest.approx(np.exp(-11.4 / 10.0), rel=1e-6)
+    # Opening vessel: no risk; a parallel course 45 m abeam: exp(-(45 - 14) / 15) at the CPA.
+    assert collision_risk(perception_of((0, 0, 0, 5.0), (-100.0, 0, np.pi, 5.0)), config, length)[0] == 0.0
+    # Static circle 30 m ahead with radius 10: clearance 30 - 10 - 8 = 12 m -> exp(-12 / 15).
+    perception = perception_of((0, 0, 0, 5.0), (-1e4, 0, 0, 0.0), obstacle=(30.0, 0.0, 10.0))
+    assert collision_risk(perception, config, length)[0] == pytest.approx(np.exp(-12 / 15), rel=1e-6)
+
+
+def test_abort_after_too_many_emergency_decisions():
+    scenario = generate("crossing", 0, 0)
+    env = MaritimeEnv(task_config("crossing"), num_envs=1, seed=0, scenarios=[scenario])
+    config = DeploymentConfig(shield=False, risk_critical=1e-9, max_emergency_steps=3)
+    deployment = Deployment(env, lambda e: np.zeros((1, 2)), config)
+    outcomes = [deployment.step().episodes for _ in range(5)]
+    ended = [e for step in outcomes for e in step]
+    assert ended and ended[0]["outcome"] == "aborted" and ended[0]["emergency_steps"] == 4
+    assert len(ended[0]) > 10 and ended[0]["decisions"] == 4
+
+
+def test_shield_counts_reach_the_episode_metrics():
+    env = MaritimeEnv(task_config("crossing", time_limit_s=5.0), num_envs=2, seed=1)
+    deployment = Deployment(env, lambda e: np.tile([0.0, 0.8], (2, 1)), DeploymentConfig(shield=True))
+    episodes = []
+    for _ in range(51):
+        episodes += deployment.step().episodes
+    assert len(episodes) == 2
+    for info in episodes:
+        assert info["decisions"] == 50 and 0 <= info["shield_interventions"] <= 50
+        assert info["outcome"] in {"timeout", "collision", "success", "out_of_bounds"}
+
+
+def test_evaluate_and_simulate_commands(tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--suite", "edge_cases", "--controller", "straight", "--episodes", "2", "--num-envs", "2",
+                 "--time-limit", "8", "--videos", "1", "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"episodes", "collision_rate", "min_distance_mean", "min_distance_min", "intervention_rate",
+                           "infeasible_count", "outcomes"}
+    assert report["episodes"] == 2 and sum(report["outcomes"].values()) == 2
+    assert len(list(out.glob("worst0_*.mp4"))) == 1 and (out / "episodes.jsonl").exists()
+    out = tmp_path / "sim"
+    assert main(["simulate", "--task", "crossing", "--controller", "straight", "--episodes", "2", "--num-envs", "2",
+                 "--time-limit", "5", "--record", "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"episodes", "success_rate", "collision_rate", "ccr", "mean_path_length", "min_distance"} <= set(report)
+    assert (out / "trajectories.png").stat().st_size > 10_000 and len(list((out / "episodes").glob("*.npz"))) == 2
