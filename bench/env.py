@@ -13,14 +13,15 @@ import argparse
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import mujoco.batch
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from timing import median_rate  # noqa: E402
 from usv_mj.runs import versions  # noqa: E402
 from usv_mj.scenarios import generate  # noqa: E402
 from usv_mj.tasks import MaritimeEnv, task_config  # noqa: E402
@@ -36,16 +37,6 @@ def busy_scenarios(count: int = 8):
         if len(scenario.traffic) >= 12 and obstacles >= 10:
             found.append(scenario)
     return found
-
-
-def median_rate(run, count: int, repeats: int) -> float:
-    run()
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        rates.append(count / (time.perf_counter() - start))
-    return float(np.median(rates))
 
 
 def main() -> None:

@@ -19,30 +19,21 @@ import argparse
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import mujoco.batch
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from usv_mj.randomization import RandomizationConfig  # noqa: E402
+from timing import median_rate  # noqa: E402
 from usv_mj.runs import versions  # noqa: E402
 from usv_mj.vessels import get_vessel  # noqa: E402
 from usv_mj.world import World, WorldConfig  # noqa: E402
 
 CONFIG = WorldConfig(randomization=RandomizationConfig.standard())
-
-
-def median_rate(run, count: int, repeats: int) -> float:
-    run()  # warm-up
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        rates.append(count / (time.perf_counter() - start))
-    return float(np.median(rates))
 
 
 def bench_size(num_sims: int, steps: int, repeats: int) -> dict:
