@@ -245,6 +245,21 @@ def check_compliance(
                             verdict_reason(code, verdict, m, config))
 
 
+def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial rate (Wilson 1927); the whole (0, 1) for no trials.
+
+    ``(centre -/+ half)`` with ``centre = (p + z^2 / 2n) / (1 + z^2 / n)`` and
+    ``half = z sqrt(p (1 - p) / n + z^2 / 4n^2) / (1 + z^2 / n)``, ``z = 1.96``.
+    """
+    if trials == 0:
+        return 0.0, 1.0
+    p, z2 = successes / trials, Z_95 * Z_95
+    denom = 1.0 + z2 / trials
+    centre = (p + z2 / (2 * trials)) / denom
+    half = Z_95 * math.sqrt(p * (1.0 - p) / trials + z2 / (4 * trials * trials)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def colregs_compliance_rate(passed: np.ndarray) -> tuple[float, float, float]:
     """COLREGs compliance rate (CCR) with its 95 % Wilson score interval.
 
@@ -262,9 +277,5 @@ def colregs_compliance_rate(passed: np.ndarray) -> tuple[float, float, float]:
     n = passed.size
     if n == 0:
         return math.nan, 0.0, 1.0
-    p = float(passed.sum()) / n
-    z2 = Z_95 * Z_95
-    denom = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denom
-    half = Z_95 * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / denom
-    return p, max(0.0, centre - half), min(1.0, centre + half)
+    low, high = wilson_interval(int(passed.sum()), n)
+    return float(passed.sum()) / n, low, high

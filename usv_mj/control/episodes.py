@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from usv_mj.colregs.compliance import Z_95
+from usv_mj.colregs.compliance import wilson_interval
 from usv_mj.control.baseline import BaselineController
 from usv_mj.control.config import BaselineConfig
 
@@ -60,17 +60,6 @@ def run_episodes(task_name: str, episodes: int, seed: int, num_envs: int = 32, c
             return results
     raise RuntimeError(f"run_episodes: only {len(results)} of {episodes} episodes ended within {rounds * limit} "
                        f"steps; this usually indicates a bug in the env's time limit")
-
-
-def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial rate (Wilson 1927); (0, 1) for no trials."""
-    if trials == 0:
-        return 0.0, 1.0
-    p, z2 = successes / trials, Z_95 * Z_95
-    denom = 1.0 + z2 / trials
-    centre = (p + z2 / (2 * trials)) / denom
-    half = Z_95 * math.sqrt(p * (1.0 - p) / trials + z2 / (4 * trials * trials)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def aggregate(episodes: Sequence[dict]) -> dict:
