@@ -9,9 +9,14 @@ make it fit a 16 m hull that turns at about 6 deg/s:
 * **Turn phase.** Each candidate is rolled out for ``maneuver_time_s``: the course turns towards the candidate
   course at a constant rate and the speed follows a first-order lag (sampled every ``rollout_dt_s``); the
   distances to every vessel (extrapolated at constant velocity) are sampled along it. From the end of the turn
-  the CPA is analytic (:func:`usv_mj.colregs.cpa`), clipped to the horizon.
-* **Chart.** The same track, extended straight to ``static_horizon_s``, is checked against each sim's
-  :class:`~usv_mj.control.guidance.ClearanceMap`.
+  the CPA is analytic (:func:`usv_mj.colregs.cpa`), clipped to the horizon. Slow candidates drift sideways with
+  the estimated current. The LOS candidate instead keeps following its guidance (:func:`follow_guidance`), so
+  that its prediction bends with the path.
+* **Chart.** The same track, extended straight to ``static_horizon_s`` but at least ``static_reach_lengths``
+  ahead (a stopped vessel must still leave room to get under way), is checked against each sim's
+  :class:`~usv_mj.control.guidance.ClearanceMap`. Safety is the worst violation, not the sum
+  (:func:`safety_cost`): many predicted conflicts with vessels that may still give way must not outweigh one
+  certain grounding.
 
 COLREGs enter as preferences (costs) per target, from the ego's latched encounter (Kuwata et al. §III-B):
 head-on (Rule 14) and crossing give-way (Rules 15, 16) need a starboard alteration of ``min_alteration_deg`` from

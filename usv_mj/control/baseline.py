@@ -147,7 +147,8 @@ class BaselineController:
         sprint = np.maximum(c.sprint_speed_fraction * self.max_speed, desired_speed)
         grid_speed = np.concatenate([desired_speed[:, None] * factors, sprint[:, None]], axis=1)  # (B, S)
         grid_course = los[:, None, None] + offsets[None, :, None] + 0.0 * grid_speed[:, None]
-        los_index = int(np.flatnonzero(offsets == 0.0)[0]) * grid_speed.shape[1] + int(np.flatnonzero(factors == 1.0)[0])
+        los_index = (int(np.flatnonzero(offsets == 0.0)[0]) * grid_speed.shape[1]
+                     + int(np.flatnonzero(factors == 1.0)[0]))
         hold_index = grid_course[0].size
         previous = np.where(self.previous_nominal, np.where(holding, hold_course, los), self.previous_course)
         cand_course = wrap_pi(np.concatenate([grid_course.reshape(b, -1), hold_course[:, None], previous[:, None]], 1))
@@ -179,7 +180,8 @@ class BaselineController:
 
         # 3. Rule 17: hold while the held course is clear of the chart and brings no vessel within d_safe before
         # stand_on_danger_s (stand-on targets) or the horizon (others); the stand-on targets' later risk is theirs.
-        d_safe = c.safety_factor * (length[:, None] + env.scene.length[:, 1:]) + c.safety_margin_lengths * length[:, None]
+        d_safe = (c.safety_factor * (length[:, None] + env.scene.length[:, 1:])
+                  + c.safety_margin_lengths * length[:, None])
         d_safe = np.where(active == Encounter.OVERTAKING, np.maximum(d_safe, c.overtaking_distance_m), d_safe)
         short = np.where(stand_on, c.stand_on_danger_s, c.horizon_s)
         danger = valid & (geometry.min_distance[:, hold_index] < d_safe) & (geometry.min_time[:, hold_index] < short)

@@ -164,7 +164,6 @@ class BaselineConfig:
 
     def __post_init__(self) -> None:
         owner = "BaselineConfig"
-        inf = math.inf
         for name, low, high, low_open in (
                 ("lookahead_lengths", 0, 50, True), ("cruise_speed_fraction", 0, 1, True),
                 ("congestion_range_lengths", 0, 1000, False), ("congestion_slowdown", 0, 1, False),
@@ -187,9 +186,9 @@ class BaselineConfig:
                     unit="s")
         check_range(owner, "apparent_speed_fraction", self.apparent_speed_fraction, 0, 1, low_open=True,
                     high_open=True)
-        for name in ("w_course", "port_factor", "w_speed", "w_sprint", "w_stop", "w_collision", "w_colregs", "w_proximity",
-                     "w_switch", "hysteresis"):
-            check_range(owner, name, getattr(self, name), 0, inf, high_open=True)
+        for name in ("w_course", "port_factor", "w_speed", "w_sprint", "w_stop", "w_collision", "w_colregs",
+                     "w_proximity", "w_switch", "hysteresis", "chart_factor", "multiple_factor"):
+            check_range(owner, name, getattr(self, name), 0, math.inf, high_open=True)
         offsets = _degrees(owner, "course_offsets_deg", self.course_offsets_deg, -180, 180)
         speeds = _degrees(owner, "speed_factors", self.speed_factors, 0, 1.5)
         if 0.0 not in offsets or 1.0 not in speeds:

@@ -1,0 +1,26 @@
+"""Compiled kernels: the one decorator every hot loop of the batched core uses.
+
+The batched core is numpy over arrays shaped ``(B, ...)``. Where a step would otherwise make dozens of
+temporaries per element (pairwise CPA over ``B x N x N`` entities, point-to-polygon distances, the Fossen
+forces of every vessel), the work is one numba kernel that loops over the batch in compiled code: the same
+arithmetic, element by element, with no Python on the path and no temporaries.
+
+Conventions of every kernel:
+
+* ``njit`` compiles in nopython mode with ``cache=True`` (compiled once per machine, kept beside the source in
+  ``__pycache__``), ``nogil=True`` and ``error_model="numpy"`` (a division by zero gives inf/nan as in numpy
+  instead of raising). No ``fastmath``: results do not depend on the batch size or on reassociation, so sim
+  ``k`` of a batch stays bit-identical to a one-sim world.
+* Kernels take C-contiguous float64/bool/int64 arrays and write into preallocated outputs; the numpy-facing
+  function beside each kernel keeps the documented signature and does the conversions.
+* Each kernel has an independent numpy reference in ``tests/`` that it is checked against.
+
+Set ``NUMBA_DISABLE_JIT=1`` to run the kernels as plain Python (slow, but steppable in a debugger).
+"""
+
+from __future__ import annotations
+
+import numba
+
+#: Decorator of every compiled kernel (see the module docstring for the conventions).
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
