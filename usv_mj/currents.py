@@ -3,7 +3,8 @@
 Directions follow the oceanographic convention: the direction the current flows **toward**, in
 degrees clockwise from north. Velocities are NED [v_north, v_east] in m/s. The slow time variation of
 speed and direction is a first-order Gauss-Markov process per sim (Fossen 2021, §10.3, eq. 10.117),
-driven by :mod:`usv_mj.rng` so each sim's current is independent of the batch it runs in.
+driven by :mod:`usv_mj.rng` so each sim's current is independent of the batch it runs in. The field is
+evaluated by one compiled loop over the positions (:mod:`usv_mj.jit`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from usv_mj import rng
+from usv_mj.jit import njit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,8 +75,7 @@ class CurrentField:
         self._speed_dev = np.zeros(num_sims)
         self._direction_dev = np.zeros(num_sims)
         self._counter = 0
-        eddies = np.array(config.eddies, dtype=float).reshape(-1, 4)
-        self._eddy_centre, self._eddy_radius, self._eddy_speed = eddies[:, :2], eddies[:, 2], eddies[:, 3]
+        self._eddies = np.array(config.eddies, dtype=float).reshape(-1, 4)  # rows: north, east, radius, speed
 
     @property
     def speed(self) -> np.ndarray:
@@ -98,23 +99,49 @@ class CurrentField:
 
     def velocity_components(self, north: np.ndarray, east: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Current velocity (v_north, v_east) in m/s at positions north, east (m), each (B, V)."""
-        speed, direction = self.speed[:, None], self.direction[:, None]
-        c, s = np.cos(direction), np.sin(direction)
-        if self.config.shear:
-            cross = -s * north + c * east  # distance to the right of the flow axis
-            speed = speed + self.config.shear * cross
-        v_north, v_east = speed * c, speed * s
-        if len(self._eddy_radius):
-            d_north = north[..., None] - self._eddy_centre[:, 0]  # (B, V, K)
-            d_east = east[..., None] - self._eddy_centre[:, 1]
-            rho2 = (d_north**2 + d_east**2) / self._eddy_radius**2
-            # Gaussian vortex: tangential speed w (r/R) exp((1 - r^2/R^2)/2), peak w at r = R,
-            # clockwise seen from above (north -> east) for w > 0.
-            gain = self._eddy_speed * np.exp(0.5 * (1.0 - rho2)) / self._eddy_radius
-            v_north = v_north - (gain * d_east).sum(axis=-1)
-            v_east = v_east + (gain * d_north).sum(axis=-1)
-        return np.broadcast_to(v_north, north.shape), np.broadcast_to(v_east, north.shape)
+        north, east = np.broadcast_arrays(np.asarray(north, dtype=np.float64), np.asarray(east, dtype=np.float64))
+        out = np.empty((2, *north.shape))
+        self.velocity_into(np.ascontiguousarray(north), np.ascontiguousarray(east), out)
+        return out[0], out[1]
+
+    def velocity_into(self, north: np.ndarray, east: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`velocity_components` into ``out`` (2, B, V), for C-contiguous (B, V) float arrays."""
+        shape = (self.num_sims, -1)
+        _velocity_kernel(north.reshape(shape), east.reshape(shape), self.mean_speed, self._speed_dev,
+                         self.mean_direction, self._direction_dev, self.config.shear, self._eddies,
+                         out.reshape((2, *shape)))
 
     def velocity(self, position: np.ndarray) -> np.ndarray:
         """Current velocity NED [v_north, v_east] (m/s) at positions (B, V, 2) [north, east] m."""
         return np.stack(self.velocity_components(position[..., 0], position[..., 1]), axis=-1)
+
+
+@njit
+def _velocity_kernel(north, east, mean_speed, speed_dev, mean_direction, direction_dev, shear, eddies, out):
+    """(2, B, n) out = (v_north, v_east) at positions north, east (B, n): the field of :class:`CurrentField`.
+
+    Per sim b the uniform part has speed max(mean_speed + speed_dev, 0) toward mean_direction +
+    direction_dev, plus ``shear`` times the cross-stream distance; each eddy row (north, east, radius R,
+    peak speed w) adds a Gaussian vortex of tangential speed w (r/R) exp((1 - r^2/R^2)/2), peak w at
+    r = R, clockwise seen from above (north -> east) for w > 0.
+    """
+    for b in range(north.shape[0]):
+        speed = max(mean_speed[b] + speed_dev[b], 0.0)
+        direction = mean_direction[b] + direction_dev[b]
+        c, s = np.cos(direction), np.sin(direction)
+        for j in range(north.shape[1]):
+            n, e = north[b, j], east[b, j]
+            local_speed = speed
+            if shear:
+                cross = -s * n + c * e  # distance to the right of the flow axis
+                local_speed = speed + shear * cross
+            swirl_north = 0.0
+            swirl_east = 0.0
+            for k in range(eddies.shape[0]):
+                d_north, d_east = n - eddies[k, 0], e - eddies[k, 1]
+                rho2 = (d_north * d_north + d_east * d_east) / (eddies[k, 2] * eddies[k, 2])
+                gain = eddies[k, 3] * np.exp(0.5 * (1.0 - rho2)) / eddies[k, 2]
+                swirl_north += gain * d_east
+                swirl_east += gain * d_north
+            out[0, b, j] = local_speed * c - swirl_north
+            out[1, b, j] = local_speed * s + swirl_east

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usv_mj.jit import njit
+
 HALF_PI = 0.5 * np.pi
 
 
@@ -93,3 +95,57 @@ def ned_velocity_from_speed_course(speed: np.ndarray, course: np.ndarray) -> np.
     """NED velocity ``[v_north, v_east]`` (m/s) from speed (m/s) and course (rad, clockwise from north)."""
     speed, course = np.asarray(speed), np.asarray(course)
     return np.stack([speed * np.cos(course), speed * np.sin(course)], axis=-1)
+
+
+# --------------------------------------------------------------------------------------------------
+# Compiled conversions of the batched core (usv_mj.world): MuJoCo's joint state to planar work arrays
+# (k, B, V) and on to the body frame.
+@njit
+def joint_state(qpos, qvel, act, state, shaft):
+    """state (6, B, V) = [x, y, theta, x_dot, y_dot, theta_dot] and shaft (2, B, V) = [port, starboard] from
+    MuJoCo's qpos, qvel (B, 3V: columns 3j..3j+2 of vessel j) and act (B, 2V: columns 2j, 2j+1), views
+    with a row stride of one sim's data. Returns whether every value is finite."""
+    finite = True
+    for b in range(state.shape[1]):
+        for j in range(state.shape[2]):
+            for k in range(3):
+                state[k, b, j] = qpos[b, 3 * j + k]
+                state[3 + k, b, j] = qvel[b, 3 * j + k]
+                finite &= np.isfinite(state[k, b, j]) & np.isfinite(state[3 + k, b, j])
+            for k in range(2):
+                shaft[k, b, j] = act[b, 2 * j + k]
+                finite &= np.isfinite(shaft[k, b, j])
+    return finite
+
+
+@njit
+def body_frame(state, water, drift_north, drift_east, body):
+    """body (7, B, V) = [cos psi, sin psi, u, v, r, u_c, v_c] from the joint state (6, B, V) of
+    :func:`joint_state`: the FRD velocities of each vessel and of the water (current ``water`` (2, B, V)
+    NED plus the drift), nu = R(psi)^T eta_dot, with cos(psi) = sin(theta) and sin(psi) = cos(theta)."""
+    for b in range(state.shape[1]):
+        for j in range(state.shape[2]):
+            theta, x_dot, y_dot, theta_dot = state[2, b, j], state[3, b, j], state[4, b, j], state[5, b, j]
+            c, s = np.sin(theta), np.cos(theta)  # cos(psi), sin(psi)
+            water_n, water_e = water[0, b, j] + drift_north, water[1, b, j] + drift_east
+            body[0, b, j], body[1, b, j] = c, s
+            body[2, b, j] = c * y_dot + s * x_dot
+            body[3, b, j] = -s * y_dot + c * x_dot
+            body[4, b, j] = -theta_dot
+            body[5, b, j] = c * water_n + s * water_e
+            body[6, b, j] = -s * water_n + c * water_e
+
+
+@njit
+def snapshot(state, out):
+    """out (B, V, 6) = [north, east, psi unwrapped, u, v, r] of the joint state (6, B, V) of :func:`joint_state`
+    (the arithmetic of :func:`eta_from_qpos` without the wrap and of :func:`nu_from_qvel`)."""
+    for b in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            x, y, x_dot, y_dot = state[0, b, j], state[1, b, j], state[3, b, j], state[4, b, j]
+            psi = HALF_PI - state[2, b, j]
+            c, s = np.cos(psi), np.sin(psi)
+            out[b, j, 0], out[b, j, 1], out[b, j, 2] = y, x, psi
+            out[b, j, 3] = c * y_dot + s * x_dot
+            out[b, j, 4] = -s * y_dot + c * x_dot
+            out[b, j, 5] = -state[5, b, j]

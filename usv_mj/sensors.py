@@ -4,7 +4,9 @@ Paper Table 2: position noise sigma_p = 0.1 m (GPS), heading noise sigma_h = 0.5
 §5.2.1: 50-200 ms perception latency. The delayed state at t - d is interpolated linearly between the
 recorded control-step snapshots (heading through its unwrapped angle), then noise is added. Velocity
 noise defaults to zero (Table 2 specifies none) but can be set. Every vessel of a sim is observed
-through the same model; noise comes from :mod:`usv_mj.rng` (independent per sim, per step).
+through the same model; noise comes from :mod:`usv_mj.rng` (independent per sim, per step), drawn only
+for the channels whose sigma is not zero. The snapshots live in a ring buffer and the reading is one
+compiled loop (:mod:`usv_mj.jit`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from usv_mj import rng
-from usv_mj.frames import wrap_pi
+from usv_mj.jit import njit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,9 +69,18 @@ class Sensors:
         self.latency = np.broadcast_to(np.asarray(latency, dtype=float), (num_sims,)).copy()
         self.noise_scale = np.broadcast_to(1.0 if noise_scale is None else noise_scale, (num_sims,)).astype(float)
         self.depth = int(np.ceil(max(config.latency[1], self.latency.max()) / control_timestep)) + 2
-        self._history = np.zeros((self.depth, num_sims, num_vessels, 6))  # [north, east, psi_unwrapped, u, v, r]
+        # Ring buffer of snapshots [north, east, psi_unwrapped, u, v, r]: slot _head is the newest, _head - i
+        # (mod depth) the one i control steps older.
+        self._history = np.zeros((self.depth, num_sims, num_vessels, 6))
+        self._head = 0
         self._step = np.zeros(num_sims, dtype=np.int64)  # snapshots recorded since reset
         self._draws = np.zeros(num_sims, dtype=np.int64)  # noise draws since construction (never reset)
+        sigma = np.array([config.sigma_position, config.sigma_position, np.deg2rad(config.sigma_heading_deg),
+                          config.sigma_velocity, config.sigma_velocity, np.deg2rad(config.sigma_yaw_rate_deg)])
+        # Only the channels with noise are drawn: lane j * 6 + c of the (V, 6) draw is channel c of vessel j.
+        self._sigma, self._channels = sigma, np.flatnonzero(sigma).astype(np.int64)
+        self._lanes = (6 * np.arange(num_vessels)[:, None] + self._channels).reshape(-1)
+        self._noise = np.zeros((num_sims, num_vessels, len(self._channels)))
 
     def reset(self, ids: np.ndarray, eta: np.ndarray, nu: np.ndarray) -> None:
         """Fill the history of sims ``ids`` with their initial state."""
@@ -79,27 +90,47 @@ class Sensors:
 
     def record(self, eta_unwrapped: np.ndarray, nu: np.ndarray) -> None:
         """Push the true state after a control step (heading unwrapped, rad)."""
-        self._history = np.roll(self._history, 1, axis=0)
-        self._history[0] = np.concatenate([eta_unwrapped, nu], axis=-1)
+        snapshot = self.next_snapshot()
+        snapshot[..., :3] = eta_unwrapped
+        snapshot[..., 3:] = nu
+
+    def next_snapshot(self) -> np.ndarray:
+        """Push a snapshot and return it, (B, V, 6) [north, east, psi_unwrapped, u, v, r], to be filled in place."""
+        self._head = (self._head + 1) % self.depth
         self._step += 1
+        return self._history[self._head]
 
     def read(self, advance: np.ndarray | None = None) -> SensorReading:
         """The delayed, noisy reading of every sim; ``advance`` (B,) bool limits whose noise counters move on."""
-        lag = self.latency / self.dt
-        j0 = np.floor(lag).astype(np.int64)
-        frac = (lag - j0)[:, None, None]
-        limit = np.minimum(self._step, self.depth - 1)
-        i0 = np.minimum(j0, limit)
-        i1 = np.minimum(j0 + 1, limit)
-        newer, older = self._history[i0, self._rows], self._history[i1, self._rows]
-        state = (1.0 - frac) * newer + frac * older
-        cfg = self.config
-        sigma = np.array([cfg.sigma_position, cfg.sigma_position, np.deg2rad(cfg.sigma_heading_deg),
-                          cfg.sigma_velocity, cfg.sigma_velocity, np.deg2rad(cfg.sigma_yaw_rate_deg)])
-        if sigma.any():
-            noise = rng.normal(self._key, self._sims, self._draws, state.shape[1:])
+        num_sims, num_vessels = self._history.shape[1:3]
+        if len(self._channels):
+            rng.normal_into(self._key, self._sims, self._draws, (num_vessels, 6), self._lanes,
+                            self._noise.reshape(num_sims, -1))
             self._draws += 1 if advance is None else np.asarray(advance, dtype=np.int64)
-            state = state + noise * sigma * self.noise_scale[:, None, None]
-        eta = state[..., :3].copy()
-        eta[..., 2] = wrap_pi(eta[..., 2])
-        return SensorReading(eta=eta, nu=state[..., 3:].copy(), latency=self.latency.copy())
+        eta, nu = np.empty((num_sims, num_vessels, 3)), np.empty((num_sims, num_vessels, 3))
+        _read_kernel(self._history, self._head, self._step, self.latency, self.dt, self._noise, self._channels,
+                     self._sigma, self.noise_scale, eta, nu)
+        return SensorReading(eta=eta, nu=nu, latency=self.latency.copy())
+
+
+@njit
+def _read_kernel(history, head, step, latency, dt, noise, channels, sigma, noise_scale, eta, nu):
+    """The reading (eta, nu), each (B, V, 3): the ring ``history`` interpolated linearly at t - latency
+    (clamped to the oldest snapshot since reset), plus noise[b, j, i] * sigma[c] * noise_scale[b] on channel
+    c = channels[i], heading wrapped to [-pi, pi)."""
+    depth = history.shape[0]
+    state = np.empty(6)
+    for b in range(history.shape[1]):
+        lag = latency[b] / dt
+        j0 = np.int64(np.floor(lag))
+        frac = lag - j0
+        limit = min(step[b], depth - 1)
+        newer, older = (head - min(j0, limit)) % depth, (head - min(j0 + 1, limit)) % depth
+        for j in range(history.shape[2]):
+            for c in range(6):
+                state[c] = (1.0 - frac) * history[newer, b, j, c] + frac * history[older, b, j, c]
+            for i in range(channels.shape[0]):
+                state[channels[i]] = state[channels[i]] + noise[b, j, i] * sigma[channels[i]] * noise_scale[b]
+            eta[b, j, 0], eta[b, j, 1] = state[0], state[1]
+            eta[b, j, 2] = (state[2] + np.pi) % (2.0 * np.pi) - np.pi  # frames.wrap_pi
+            nu[b, j, 0], nu[b, j, 1], nu[b, j, 2] = state[3], state[4], state[5]

@@ -26,19 +26,26 @@ entities**. Graph-gated attention (paper §3.4.2, bias 0 / -inf from the adjacen
 rows for empty slots; :func:`attention_adjacency` adds self-loops to invalid entities, which keeps every softmax
 row finite while no information flows between an empty slot and any other entity. Mask empty slots out of
 pooling with ``valid``.
+
+Compiled (:mod:`usv_mj.jit`): :func:`build_trg` is one kernel over every ``(sim, i, j)`` pair (CPA, surface gap,
+edge rules, encounter codes), so a batch of ``B`` graphs of ``N`` nodes makes no ``(B, N, N)`` temporaries; each
+sim's graph is computed from its own entities only, so sim ``k`` of a batch equals its one-sim graph bit for bit.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
 
-from usv_mj.colregs import CONVERSE_ENCOUNTER, ColregsConfig, Encounter, classify_encounter, cpa
+from usv_mj.colregs import CONVERSE_ENCOUNTER, ColregsConfig, classify_encounter
 from usv_mj.colregs.config import check_range
+from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS, cpa_pair  # inlined: numba's cache does not see its edits
+from usv_mj.jit import njit
 
 
 class EdgeKind(enum.IntFlag):
@@ -49,6 +56,10 @@ class EdgeKind(enum.IntFlag):
     SITUATIONAL = 4
     PROXIMITY = 8
 
+
+#: The bits as plain ints, for the compiled kernel.
+_SELF, _RISK, _SITUATIONAL, _PROXIMITY = (int(EdgeKind.SELF), int(EdgeKind.COLLISION_RISK), int(EdgeKind.SITUATIONAL),
+                                          int(EdgeKind.PROXIMITY))
 
 #: Order of the channels of :func:`edge_kind_channels`.
 EDGE_KINDS: tuple[EdgeKind, ...] = (EdgeKind.SELF, EdgeKind.COLLISION_RISK, EdgeKind.SITUATIONAL, EdgeKind.PROXIMITY)
@@ -107,6 +118,21 @@ def _empty(batch: int, count: int, *tail: int) -> np.ndarray:
     return np.zeros((batch, count, *tail))
 
 
+def _f64(array) -> np.ndarray:
+    return np.ascontiguousarray(array, np.float64)
+
+
+def _batched(array, shape: tuple[int, ...], dtype) -> np.ndarray:
+    """``array`` as a C-contiguous ``dtype`` array of ``shape``, broadcasting only where needed (it is slow)."""
+    array = np.ascontiguousarray(array, dtype)
+    return array if array.shape == shape else np.ascontiguousarray(np.broadcast_to(array, shape))
+
+
+@functools.lru_cache(maxsize=64)
+def _node_kinds(n_v: int, n_s: int) -> np.ndarray:
+    return np.array([EntityKind.EGO] + [EntityKind.VESSEL] * n_v + [EntityKind.OBSTACLE] * n_s, np.int8)
+
+
 def build_trg(
     ego_position: np.ndarray,
     ego_heading: np.ndarray,
@@ -142,62 +168,100 @@ def build_trg(
         The :class:`TRG`.
     """
     config = config or TRGConfig()
-    ego_position = np.asarray(ego_position, float)
+    ego_position = _f64(ego_position)
     batch = ego_position.shape[0]
     if vessel_position is None:
         vessel_position, vessel_heading, vessel_velocity = _empty(batch, 0, 2), _empty(batch, 0), _empty(batch, 0, 2)
     if obstacle_center is None:
         obstacle_center, obstacle_radius = _empty(batch, 0, 2), _empty(batch, 0)
-    vessel_position, obstacle_center = np.asarray(vessel_position, float), np.asarray(obstacle_center, float)
+    vessel_position, obstacle_center = _f64(vessel_position), _f64(obstacle_center)
     n_v, n_s = vessel_position.shape[1], obstacle_center.shape[1]
     n = 1 + n_v + n_s
-    vessel_valid = np.ones((batch, n_v), bool) if vessel_valid is None else np.asarray(vessel_valid, bool)
-    obstacle_valid = np.ones((batch, n_s), bool) if obstacle_valid is None else np.asarray(obstacle_valid, bool)
+    vessel_valid = np.ones((batch, n_v), bool) if vessel_valid is None else _batched(vessel_valid, (batch, n_v), bool)
+    obstacle_valid = (np.ones((batch, n_s), bool) if obstacle_valid is None
+                      else _batched(obstacle_valid, (batch, n_s), bool))
+    ego_velocity, vessel_velocity = _f64(ego_velocity), _f64(vessel_velocity)
+    obstacle_radius = _batched(obstacle_radius, (batch, n_s), np.float64)
 
-    kind = np.array([EntityKind.EGO] + [EntityKind.VESSEL] * n_v + [EntityKind.OBSTACLE] * n_s, np.int8)
-    valid = np.concatenate([np.ones((batch, 1), bool), vessel_valid, obstacle_valid], axis=1)
-    position = np.concatenate([ego_position[:, None], vessel_position, obstacle_center], axis=1)
-    velocity = np.concatenate([np.asarray(ego_velocity, float)[:, None], np.asarray(vessel_velocity, float),
-                               np.zeros((batch, n_s, 2))], axis=1)
-    radius = np.concatenate([np.zeros((batch, 1 + n_v)), np.asarray(obstacle_radius, float)], axis=1)
-    # Empty slots may hold NaN or garbage: give them harmless values so no comparison warns.
-    position = np.where(valid[..., None], position, 0.0)
-    velocity = np.where(valid[..., None], velocity, 0.0)
-    radius = np.where(valid, radius, 0.0)
-
-    tcpa, dcpa = cpa(position[:, :, None], velocity[:, :, None], position[:, None], velocity[:, None])
-    surface = radius[:, :, None] + radius[:, None, :]  # only one side of a judged pair has a radius
-    dcpa = np.maximum(dcpa - surface, 0.0)
-    d_north = position[:, None, :, 0] - position[:, :, None, 0]
-    d_east = position[:, None, :, 1] - position[:, :, None, 1]
-    gap = np.maximum(np.hypot(d_north, d_east) - surface, 0.0)
-
-    static = kind == EntityKind.OBSTACLE
-    vessel = kind == EntityKind.VESSEL
-    pair_ok = ~(static[:, None] & static[None, :])
-    if not config.traffic_obstacle_edges:
-        pair_ok &= ~((vessel[:, None] & static[None, :]) | (static[:, None] & vessel[None, :]))
-    off_diag = ~np.eye(n, dtype=bool)
-    pair = valid[:, :, None] & valid[:, None, :] & (pair_ok & off_diag)
-
-    risk = pair & (tcpa >= 0.0) & (tcpa <= config.tcpa_threshold_s) & (dcpa <= config.dcpa_threshold_m)
-    proximity = pair & (gap <= config.perception_radius_m)
-
-    if encounter is None:
+    if encounter is None:  # empty slots may hold NaN or garbage: classify them at the origin, at rest
         encounter = classify_encounter(ego_position[:, None], np.asarray(ego_heading, float)[:, None],
-                                       np.asarray(ego_velocity, float)[:, None], position[:, 1:1 + n_v],
-                                       np.asarray(vessel_heading, float), velocity[:, 1:1 + n_v], config.colregs)
-    code = np.where(vessel_valid, np.asarray(encounter, np.int8), Encounter.NONE).astype(np.int8)
-    encounters = np.zeros((batch, n, n), np.int8)
-    encounters[:, 0, 1:1 + n_v] = code
-    encounters[:, 1:1 + n_v, 0] = CONVERSE_ENCOUNTER[code]
-    situational = encounters != Encounter.NONE
+                                       ego_velocity[:, None], np.where(vessel_valid[..., None], vessel_position, 0.0),
+                                       np.asarray(vessel_heading, float),
+                                       np.where(vessel_valid[..., None], vessel_velocity, 0.0), config.colregs)
+    code = _batched(encounter, (batch, n_v), np.int8)
 
-    kinds = (np.eye(n, dtype=bool) & valid[:, :, None]) * np.uint8(EdgeKind.SELF)
-    kinds = kinds | risk * np.uint8(EdgeKind.COLLISION_RISK)
-    kinds = kinds | situational * np.uint8(EdgeKind.SITUATIONAL)
-    kinds = (kinds | proximity * np.uint8(EdgeKind.PROXIMITY)).astype(np.uint8)
-    return TRG(kinds != 0, kinds, encounters, valid, kind, tcpa, dcpa)
+    valid = np.empty((batch, n), bool)
+    adjacency, kinds = np.empty((batch, n, n), bool), np.empty((batch, n, n), np.uint8)
+    encounters, tcpa, dcpa = np.empty((batch, n, n), np.int8), np.empty((batch, n, n)), np.empty((batch, n, n))
+    _trg_kernel(ego_position, ego_velocity, vessel_position, vessel_velocity, vessel_valid, obstacle_center,
+                obstacle_radius, obstacle_valid, code, CONVERSE_ENCOUNTER, config.tcpa_threshold_s,
+                config.dcpa_threshold_m, config.perception_radius_m, config.traffic_obstacle_edges, RELATIVE_SPEED_EPS,
+                valid, adjacency, kinds, encounters, tcpa, dcpa)
+    return TRG(adjacency, kinds, encounters, valid, _node_kinds(n_v, n_s).copy(), tcpa, dcpa)
+
+
+@njit
+def _trg_kernel(ego_p, ego_v, vessel_p, vessel_v, vessel_ok, obstacle_p, obstacle_r, obstacle_ok, code, converse,
+                tcpa_max, dcpa_max, proximity_max, traffic_obstacle_edges, eps,
+                valid, adjacency, kinds, encounters, tcpa, dcpa):
+    """Every pair of every sim (rules in the module docstring); writes the (B, N) and (B, N, N) outputs.
+
+    Empty slots are read as an entity at rest at the origin with radius 0 (they may hold NaN or garbage). Rows
+    of moving entities (ego, vessels) take the full CPA against every entity; obstacle rows copy their
+    entries against movers from those (the pair quantities are symmetric bit for bit: ``r`` and ``v`` only
+    change sign) and, between two obstacles at rest, take ``tcpa = inf`` and ``dcpa`` = the surface gap, as
+    :func:`cpa_pair` gives for zero relative velocity.
+    """
+    batch, n_v, n_s = vessel_p.shape[0], vessel_p.shape[1], obstacle_p.shape[1]
+    m, n = 1 + n_v, 1 + n_v + n_s  # movers [0, m), obstacles [m, n)
+    p_n, p_e, v_n, v_e, radius = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    ok = np.zeros(n, np.bool_)
+    group = np.zeros(n, np.int64)  # 0 ego, 1 vessel, 2 obstacle
+    group[1:m], group[m:] = 1, 2
+    no_pair = 4 if traffic_obstacle_edges else 3  # group sums from which a pair gets no risk or proximity edge
+    for b in range(batch):
+        ok[0] = True
+        p_n[0], p_e[0], v_n[0], v_e[0] = ego_p[b, 0], ego_p[b, 1], ego_v[b, 0], ego_v[b, 1]
+        for k in range(n_v):
+            filled = ok[1 + k] = vessel_ok[b, k]
+            p_n[1 + k], p_e[1 + k] = (vessel_p[b, k, 0], vessel_p[b, k, 1]) if filled else (0.0, 0.0)
+            v_n[1 + k], v_e[1 + k] = (vessel_v[b, k, 0], vessel_v[b, k, 1]) if filled else (0.0, 0.0)
+        for k in range(n_s):
+            filled = ok[m + k] = obstacle_ok[b, k]
+            p_n[m + k], p_e[m + k] = (obstacle_p[b, k, 0], obstacle_p[b, k, 1]) if filled else (0.0, 0.0)
+            radius[m + k] = obstacle_r[b, k] if filled else 0.0
+        valid[b] = ok
+        for i in range(m):  # branch-free over j, so it vectorises
+            for j in range(n):
+                r_n, r_e = p_n[j] - p_n[i], p_e[j] - p_e[i]
+                t, d = cpa_pair(r_n, r_e, v_n[j] - v_n[i], v_e[j] - v_e[i], eps)
+                surface = radius[i] + radius[j]  # only one side of a judged pair has a radius
+                d -= surface
+                d = 0.0 if d < 0.0 else d
+                gap = math.sqrt(r_n * r_n + r_e * r_e) - surface
+                pair = (i != j) & ok[i] & ok[j] & (group[i] + group[j] < no_pair)
+                bits = _SELF if (i == j) & ok[i] else 0
+                bits |= _RISK if pair & (t >= 0.0) & (t <= tcpa_max) & (d <= dcpa_max) else 0
+                bits |= _PROXIMITY if pair & (gap <= proximity_max) else 0  # gap floored at 0: the same test
+                tcpa[b, i, j], dcpa[b, i, j], kinds[b, i, j] = t, d, bits
+        for i in range(m, n):
+            for j in range(m):
+                tcpa[b, i, j], dcpa[b, i, j], kinds[b, i, j] = tcpa[b, j, i], dcpa[b, j, i], kinds[b, j, i]
+            for j in range(m, n):
+                r_n, r_e = p_n[j] - p_n[i], p_e[j] - p_e[i]
+                d = math.sqrt(r_n * r_n + r_e * r_e) - (radius[i] + radius[j])
+                tcpa[b, i, j], dcpa[b, i, j] = math.inf, (0.0 if d < 0.0 else d)
+                kinds[b, i, j] = _SELF if (i == j) & ok[i] else 0
+        encounters[b] = 0
+        for k in range(n_v):
+            c = code[b, k] if ok[1 + k] else 0
+            encounters[b, 0, 1 + k], encounters[b, 1 + k, 0] = c, converse[c]
+            if c != 0:
+                kinds[b, 0, 1 + k] |= _SITUATIONAL
+                kinds[b, 1 + k, 0] |= _SITUATIONAL
+        for i in range(n):
+            for j in range(n):
+                adjacency[b, i, j] = kinds[b, i, j] != 0
 
 
 def edge_kind_channels(edge_kinds: np.ndarray) -> np.ndarray:

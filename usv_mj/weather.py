@@ -22,6 +22,7 @@ import dataclasses
 import numpy as np
 
 from usv_mj import rng
+from usv_mj.jit import njit
 
 GRAVITY = 9.81
 RHO_AIR = 1.225  # kg/m^3
@@ -105,17 +106,43 @@ class Weather:
 
     def wind_components(self, u, v, cos_psi, sin_psi, hull) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Wind force (X, Y, N) in the body frame (N, N, N·m) on vessels with body velocity u, v (B, V)."""
-        wind = self.wind_velocity()[:, None, :]  # (B, 1, 2) NED
-        w_x = cos_psi * wind[..., 0] + sin_psi * wind[..., 1] - u
-        w_y = -sin_psi * wind[..., 0] + cos_psi * wind[..., 1] - v
-        q = 0.5 * RHO_AIR * (w_x**2 + w_y**2)
-        beta = np.arctan2(w_y, w_x)
+        inputs = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=np.float64), hull.length.shape))
+                  for a in (u, v, cos_psi, sin_psi)]
+        out = np.empty((3, *hull.length.shape))
+        self.wind_into(*inputs, hull, out)
+        return out[0], out[1], out[2]
+
+    def wind_into(self, u, v, cos_psi, sin_psi, hull, out: np.ndarray) -> None:
+        """:meth:`wind_components` into ``out`` (3, B, V); every array C-contiguous, of the hull's shape (B, V)."""
+        shape = (len(self._gust), -1)
         cfg = self.config
-        return (q * cfg.c_x * hull.frontal_area * np.cos(beta), q * cfg.c_y * hull.lateral_area * np.sin(beta),
-                q * cfg.c_n * hull.lateral_area * hull.length * np.sin(2.0 * beta))
+        _wind_kernel(u.reshape(shape), v.reshape(shape), cos_psi.reshape(shape), sin_psi.reshape(shape),
+                     cfg.wind_speed, self._gust, self._toward, cfg.c_x, cfg.c_y, cfg.c_n,
+                     hull.frontal_area.reshape(shape), hull.lateral_area.reshape(shape), hull.length.reshape(shape),
+                     out.reshape((3, *shape)))
 
     def wind_force(self, nu: np.ndarray, psi: np.ndarray, hull) -> np.ndarray:
         """Wind force [X, Y, N] in the body frame (N, N, N·m), (B, V, 3)."""
         if self.config.wind_speed == 0.0:
             return np.zeros(nu.shape)
         return np.stack(self.wind_components(nu[..., 0], nu[..., 1], np.cos(psi), np.sin(psi), hull), axis=-1)
+
+
+@njit
+def _wind_kernel(u, v, cos_psi, sin_psi, wind_speed, gust, toward, c_x, c_y, c_n, frontal_area, lateral_area,
+                 length, out):
+    """out (3, B, n) = wind force (X, Y, N) on vessels with body velocity u, v and heading cosines/sines
+    (B, n): the wind of sim b blows at max(wind_speed + gust[b], 0) m/s toward the NED unit vector
+    ``toward``; module docstring for the force."""
+    for b in range(u.shape[0]):
+        speed = max(wind_speed + gust[b], 0.0)
+        wind_north, wind_east = speed * toward[0], speed * toward[1]
+        for j in range(u.shape[1]):
+            c, s = cos_psi[b, j], sin_psi[b, j]
+            w_x = c * wind_north + s * wind_east - u[b, j]
+            w_y = -s * wind_north + c * wind_east - v[b, j]
+            q = 0.5 * RHO_AIR * (w_x * w_x + w_y * w_y)
+            beta = np.arctan2(w_y, w_x)
+            out[0, b, j] = q * c_x * frontal_area[b, j] * np.cos(beta)
+            out[1, b, j] = q * c_y * lateral_area[b, j] * np.sin(beta)
+            out[2, b, j] = q * c_n * lateral_area[b, j] * length[b, j] * np.sin(2.0 * beta)

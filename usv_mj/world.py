@@ -1,10 +1,10 @@
 """The batched simulator core: B sims of V vessels on ``mujoco.batch.Batch``.
 
 One control step (``PhysicsConfig.control_timestep``, 0.1 s by default) holds ``substeps`` physics
-sub-steps (0.01 s each). Before every sub-step the core recomputes, in numpy over all (B, V) vessels,
-Fossen's body acceleration nu_dot (:mod:`usv_mj.hydrodynamics`) from the current state, the lagged
-shaft speeds (MuJoCo's ``act``), the current and the wind, converts it to the generalized
-acceleration q_ddot of the planar joints, and writes
+sub-steps (0.01 s each). Before every sub-step the core recomputes, in compiled loops over all (B, V)
+vessels (:mod:`usv_mj.jit`, into preallocated work arrays), Fossen's body acceleration nu_dot
+(:mod:`usv_mj.hydrodynamics`) from the current state, the lagged shaft speeds (MuJoCo's ``act``), the
+current and the wind, converts it to the generalized acceleration q_ddot of the planar joints, and writes
 
     qfrc_applied = M_mj(q) q_ddot + c_mj(q, q_dot)
 
@@ -26,7 +26,8 @@ import numpy as np
 
 from usv_mj import frames
 from usv_mj.currents import CurrentConfig, CurrentField
-from usv_mj.hydrodynamics import HullArrays, acceleration_components, propulsion_components
+from usv_mj.hydrodynamics import HullArrays, joint_acceleration_into
+from usv_mj.jit import njit
 from usv_mj.model import PhysicsConfig, build_model, geometry_scale, vessel_prefix
 from usv_mj.randomization import RandomizationConfig
 from usv_mj.sensors import SensorConfig, SensorReading, Sensors
@@ -101,6 +102,14 @@ class World:
         self._qacc = self.batch.bind("qacc")  # MuJoCo's acceleration of the last sub-step (contacts included)
         self._windy = self.config.weather.wind_speed > 0.0
         self._drift = self.weather.drift_velocity()
+        # Work arrays of a sub-step, per stage (start, mid-step): the joint state [x, y, theta, x_dot, y_dot,
+        # theta_dot], the shaft speeds [port, starboard] and [cos psi, sin psi]; then the joint accelerations,
+        # the current, the shaft commands and (wind only) the body frame and the wind force; all (k, B, V).
+        shape = (self.num_sims, self.num_vessels)
+        self._state, self._shafts, self._trig = (np.empty((2, k, *shape)) for k in (6, 2, 2))
+        self._accel, self._water, self._command = (np.empty((k, *shape)) for k in (3, 2, 2))
+        self._body, self._wind = np.empty((7, *shape)), np.empty((3, *shape))
+        self._state_finite = True
         self._steps = np.zeros(self.num_sims, dtype=np.int64)  # control steps since each sim's reset
         self.reset(randomize=False)
 
@@ -143,7 +152,7 @@ class World:
             self._write_model_parameters(ids)
         self._inertia_origin = self.hull.inertia_cg + self.hull.mass * self.hull.x_g**2
         # Shaft state at mid-step under MuJoCo's exact first-order filter: act + (ctrl - act) * this.
-        self._half_step_filter = (1.0 - np.exp(-0.5 * self.dt / self.hull.shaft_time_constant))[..., None]
+        self._half_step_filter = 1.0 - np.exp(-0.5 * self.dt / self.hull.shaft_time_constant)
 
     def _write_model_parameters(self, ids: np.ndarray) -> None:
         """Write the masses, inertias, shaft lags (and hull geometry) of sims ``ids`` into their MuJoCo models."""
@@ -283,40 +292,34 @@ class World:
             shaft_speed = action_to_shaft_speeds(action, self.hull.k_forward, self.hull.k_reverse,
                                                  self.hull.n_min, self.hull.n_max)
         shaft_speed = np.broadcast_to(np.asarray(shaft_speed, float), shape)
-        if not np.isfinite(shaft_speed).all():
+        if not _command(np.ascontiguousarray(shaft_speed), self.hull.n_min, self.hull.n_max, self._ctrl, self._command):
             sim = int(np.argwhere(~np.isfinite(shaft_speed))[0, 0])
             raise ValueError(f"World.step: shaft_speed command of sim {sim} is NaN or inf")
-        self._ctrl[:] = np.clip(shaft_speed, self.hull.n_min[..., None], self.hull.n_max[..., None]).reshape(
-            self.num_sims, -1)
         self.current.advance(self.control_dt)
         self.weather.advance(self.control_dt)
+        frames.joint_state(self._qpos, self._qvel, self._act, self._state[0], self._shafts[0])
         for _ in range(self.substeps):
             self._substep()
         self._steps += 1
         self._check_finite()
-        self.sensors.record(np.concatenate([self.eta()[..., :2], self.heading_unwrapped()[..., None]], -1), self.nu())
+        frames.snapshot(self._state[0], self.sensors.next_snapshot())
 
-    def _generalized_acceleration(self, x, y, theta, x_dot, y_dot, theta_dot, shaft):
-        """Joint accelerations (x_ddot, y_ddot, theta_ddot), each (B, V), from Fossen's nu_dot.
+    def _generalized_acceleration(self, state: np.ndarray, shaft: np.ndarray, trig: np.ndarray) -> None:
+        """Joint accelerations [x_ddot, y_ddot, theta_ddot] (3, B, V) into ``self._accel``, from Fossen's nu_dot.
 
-        The state is MuJoCo's (east, north, yaw counter-clockwise from east) and the shaft speeds
-        (B, V, 2); with psi = pi/2 - theta, cos(psi) = sin(theta) and sin(psi) = cos(theta).
+        Args:
+          state: MuJoCo's joint state (6, B, V) [x, y, theta, x_dot, y_dot, theta_dot] (east, north, yaw
+            counter-clockwise from east).
+          shaft: the shaft speeds (2, B, V) [port, starboard] (rad/s).
+          trig: receives [cos psi, sin psi] = [sin theta, cos theta] (2, B, V).
         """
-        c, s = np.sin(theta), np.cos(theta)  # cos(psi), sin(psi)
-        u, v, r = c * y_dot + s * x_dot, -s * y_dot + c * x_dot, -theta_dot  # FRD body velocities
-        water_n, water_e = self.current.velocity_components(y, x)
-        water_n, water_e = water_n + self._drift[0], water_e + self._drift[1]
-        u_c, v_c = c * water_n + s * water_e, -s * water_n + c * water_e
-        tau_x, tau_n = propulsion_components(shaft, self.hull)
-        tau_y = 0.0
+        water, wind = self._water, None
+        self.current.velocity_into(state[1], state[0], water)
         if self._windy:
-            wind_x, wind_y, wind_n = self.weather.wind_components(u, v, c, s, self.hull)
-            tau_x, tau_y, tau_n = tau_x + wind_x, wind_y, tau_n + wind_n
-        u_dot, v_dot, r_dot = acceleration_components(u, v, r, u_c, v_c, tau_x, tau_y, tau_n, self.hull)
-        # Kinematics eta_dot = R(psi) nu, differentiated.
-        n_ddot = c * u_dot - s * v_dot - r * (s * u + c * v)
-        e_ddot = s * u_dot + c * v_dot + r * (c * u - s * v)
-        return e_ddot, n_ddot, -r_dot
+            body, wind = self._body, self._wind
+            frames.body_frame(state, water, self._drift[0], self._drift[1], body)
+            self.weather.wind_into(body[2], body[3], body[0], body[1], self.hull, wind)
+        joint_acceleration_into(state, water, self._drift, shaft, wind, self.hull, self._accel, trig)
 
     def _substep(self) -> None:
         """One physics sub-step, second order in time (explicit midpoint + trapezoidal position).
@@ -325,34 +328,23 @@ class World:
         acceleration a at the predicted mid-step state (midpoint rule for the velocity) and then moves
         q' back by dt^2 a / 2, so that q' = q + dt q_dot + dt^2 a / 2. Both are then second-order
         accurate (a first-order Euler step needs a 10x smaller dt for the same error; tests show it).
+        The joint state ``self._state[0]`` holds qpos, qvel (and act) at the start; the end state
+        replaces it.
         """
-        shape = (self.num_sims, self.num_vessels)
-        q, qd = self._qpos.reshape(*shape, 3), self._qvel.reshape(*shape, 3)
-        x, y, theta = q[..., 0], q[..., 1], q[..., 2]
-        x_dot, y_dot, theta_dot = qd[..., 0], qd[..., 1], qd[..., 2]
-        shaft = self._act.reshape(*shape, 2)
-        h = 0.5 * self.dt
-        a_x, a_y, a_yaw = self._generalized_acceleration(x, y, theta, x_dot, y_dot, theta_dot, shaft)
-        shaft_mid = shaft + (self._ctrl.reshape(*shape, 2) - shaft) * self._half_step_filter
-        a_x, a_y, a_yaw = self._generalized_acceleration(x + h * x_dot, y + h * y_dot, theta + h * theta_dot,
-                                                         x_dot + h * a_x, y_dot + h * a_y,
-                                                         theta_dot + h * a_yaw, shaft_mid)
-        # qfrc_applied = M_mj(q) a + c_mj(q, q_dot): planar body with its CG x_g on the body x axis.
-        m, mxg = self.hull.mass, self.hull.mass * self.hull.x_g
-        ct, st = np.cos(theta), np.sin(theta)
-        theta_dot2 = theta_dot * theta_dot
-        qfrc = self._qfrc.reshape(*shape, 3)
-        qfrc[..., 0] = m * a_x - mxg * st * a_yaw - mxg * ct * theta_dot2
-        qfrc[..., 1] = m * a_y + mxg * ct * a_yaw - mxg * st * theta_dot2
-        qfrc[..., 2] = -mxg * st * a_x + mxg * ct * a_y + self._inertia_origin * a_yaw
-        if not np.isfinite(self._qfrc).all():  # MuJoCo would silently reset such a sim: stop here instead
+        (start, mid), (shaft, shaft_mid), (trig, trig_mid) = self._state, self._shafts, self._trig
+        self._generalized_acceleration(start, shaft, trig)
+        _midpoint(start, shaft, self._accel, 0.5 * self.dt, self._command, self._half_step_filter, mid, shaft_mid)
+        self._generalized_acceleration(mid, shaft_mid, trig_mid)
+        if not _applied_force(start, trig, self._accel, self.hull.mass, self.hull.x_g, self._inertia_origin,
+                              self._qfrc):  # MuJoCo would silently reset such a sim: stop here instead
             self._raise_nonfinite(self._qfrc, "hydrodynamic force")
         try:
             self.batch.step()
         except mujoco.batch.SimulationError as error:
             sim = int(error.ids[0])
             raise PhysicsError(f"MuJoCo failed in sims {error.ids.tolist()}: {self.batch.error(sim)}") from None
-        self._qpos -= (0.5 * self.dt * self.dt) * self._qacc
+        _correct_position(self._qpos, self._qacc, 0.5 * self.dt * self.dt)
+        self._state_finite = frames.joint_state(self._qpos, self._qvel, self._act, start, shaft)
 
     def _raise_nonfinite(self, values: np.ndarray, what: str) -> None:
         bad = ~np.isfinite(values)
@@ -364,6 +356,8 @@ class World:
         )
 
     def _check_finite(self) -> None:
+        if self._state_finite:  # qpos, qvel and act, as checked by frames.joint_state after the last sub-step
+            return
         state = np.concatenate([self._qpos, self._qvel], axis=1)
         bad = ~np.isfinite(state)
         if not bad.any():
@@ -380,3 +374,62 @@ class World:
             f"this usually means a parameter (mass, damping) or a force input is invalid "
             f"({int(bad.any(axis=1).sum())} sims affected)"
         )
+
+
+# --------------------------------------------------------------------------------------------------
+# Kernels of the sub-step (the frame conversions are in usv_mj.frames). MuJoCo's qpos/qacc/ctrl/qfrc_applied
+# are (B, 3V) or (B, 2V) views with a row stride of one sim's data; vessel j's joints are columns 3j..3j+2,
+# its shafts 2j, 2j+1. The work arrays are C-contiguous (k, B, V).
+@njit
+def _command(shaft_speed, n_min, n_max, ctrl, command):
+    """ctrl (MuJoCo's, B x 2V) and command (2, B, V) = shaft_speed (B, V, 2) clipped to [n_min, n_max] (B, V),
+    if every shaft speed is finite; returns whether they are (and writes nothing if not)."""
+    for value in shaft_speed.flat:
+        if not np.isfinite(value):
+            return False
+    for b in range(command.shape[1]):
+        for j in range(command.shape[2]):
+            for k in range(2):
+                value = min(max(shaft_speed[b, j, k], n_min[b, j]), n_max[b, j])
+                ctrl[b, 2 * j + k] = command[k, b, j] = value
+    return True
+
+
+@njit
+def _midpoint(state, shaft, accel, h, command, half_step_filter, mid, shaft_mid):
+    """The predicted mid-step state mid = state + h [q_dot, accel] (6, B, V) and the shafts' exact first-order
+    lag response at mid-step, shaft_mid = shaft + (command - shaft) * half_step_filter (2, B, V)."""
+    for b in range(state.shape[1]):
+        for j in range(state.shape[2]):
+            for k in range(3):
+                mid[k, b, j] = state[k, b, j] + h * state[3 + k, b, j]
+                mid[3 + k, b, j] = state[3 + k, b, j] + h * accel[k, b, j]
+            for k in range(2):
+                lag = (command[k, b, j] - shaft[k, b, j]) * half_step_filter[b, j]
+                shaft_mid[k, b, j] = shaft[k, b, j] + lag
+
+
+@njit
+def _applied_force(state, trig, accel, mass, x_g, inertia_origin, qfrc):
+    """qfrc_applied = M_mj(q) a + c_mj(q, q_dot) at the joint ``state`` (trig = [sin theta, cos theta]),
+    a = ``accel``: planar bodies with their CG x_g on the body x axis. Returns whether all are finite."""
+    finite = True
+    for b in range(state.shape[1]):
+        for j in range(state.shape[2]):
+            a_x, a_y, a_yaw = accel[0, b, j], accel[1, b, j], accel[2, b, j]
+            m, mxg = mass[b, j], mass[b, j] * x_g[b, j]
+            st, ct, theta_dot2 = trig[0, b, j], trig[1, b, j], state[5, b, j] * state[5, b, j]
+            f_x = m * a_x - mxg * st * a_yaw - mxg * ct * theta_dot2
+            f_y = m * a_y + mxg * ct * a_yaw - mxg * st * theta_dot2
+            f_yaw = -mxg * st * a_x + mxg * ct * a_y + inertia_origin[b, j] * a_yaw
+            qfrc[b, 3 * j], qfrc[b, 3 * j + 1], qfrc[b, 3 * j + 2] = f_x, f_y, f_yaw
+            finite &= np.isfinite(f_x) & np.isfinite(f_y) & np.isfinite(f_yaw)
+    return finite
+
+
+@njit
+def _correct_position(qpos, qacc, gain):
+    """qpos -= gain * qacc: the trapezoidal position of :meth:`World._substep` (gain = dt^2 / 2)."""
+    for b in range(qpos.shape[0]):
+        for k in range(qpos.shape[1]):
+            qpos[b, k] -= gain * qacc[b, k]

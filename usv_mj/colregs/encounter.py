@@ -19,17 +19,20 @@ With the sector angle ``s = 112.5 deg`` (22.5 deg abaft the beam) the rules, in 
 A situation is classified only when there is a risk of collision (Rule 7, our thresholds): closing
 ``0 <= tcpa < tcpa_threshold_s``, ``dcpa < dcpa_threshold_m`` and ``range < detection_range_m``.
 Once classified it persists (Rule 13(d), 17: the duty lasts "until finally past and clear"), which
-:class:`EncounterTracker` implements for a batch.
+:class:`EncounterTracker` implements for a batch, every (env, target) pair in one compiled kernel
+(:mod:`usv_mj.jit`) with the arithmetic of the functions below.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 
 from usv_mj.colregs.config import ColregsConfig
-from usv_mj.colregs.geometry import cpa, relative_bearing, target_range
+from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS, cpa, relative_bearing, target_range
+from usv_mj.jit import njit
 
 
 class Encounter(enum.IntEnum):
@@ -134,6 +137,90 @@ def past_and_clear(tcpa: np.ndarray, rng: np.ndarray, config: ColregsConfig | No
     return opening & (np.asarray(rng) > config.clear_distance_m)
 
 
+def _pairs(value, shape: tuple[int, int], trailing: tuple[int, ...], own: bool = False) -> np.ndarray:
+    """``value`` as a float64 array (B, 1 or N, *trailing) for the kernel, which broadcasts its axis 1.
+
+    Own-ship arrays come as (B, *trailing) (one own ship per env) or (B, N, *trailing) (one per pair); other
+    shapes are broadcast as numpy would. Strided views (e.g. ``eta[:, 1:, :2]``) pass as they are: the kernel
+    reads them in place, where a contiguous copy of such a view would cost more than the whole update.
+    """
+    array = np.asarray(value, dtype=np.float64)
+    if own and array.ndim == 1 + len(trailing):  # one own ship per env: (B, 1, *trailing)
+        array = array[:, None]
+    fits = array.ndim == 2 + len(trailing) and array.shape[0] == shape[0] and array.shape[2:] == trailing
+    return array if fits and array.shape[1] in (1, shape[1]) else np.broadcast_to(array, (*shape, *trailing))
+
+
+# Integer codes for the kernel (numba folds module-level ints into constants).
+_NONE, _HEAD_ON, _CROSSING_GIVE_WAY, _CROSSING_STAND_ON, _OVERTAKING, _OVERTAKEN = (int(e) for e in Encounter)
+
+
+@njit
+def _wrap_pi(angle: float) -> float:
+    """:func:`usv_mj.frames.wrap_pi` of one angle (rad), to [-pi, pi)."""
+    shifted = angle + math.pi
+    if not 0.0 <= shifted < 2.0 * math.pi:  # in range, the remainder is the value itself: skip its cost
+        shifted %= 2.0 * math.pi
+    return shifted - math.pi
+
+
+@njit
+def _slot(array, j: int) -> int:
+    """Index along axis 1 of a (B, 1 or N, ...) kernel input: j, or 0 where that axis broadcasts."""
+    return j if array.shape[1] > 1 else 0
+
+
+@njit
+def _track(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt, valid, thresholds, state, tcpa_out, dcpa_out,
+           range_out):
+    """One :meth:`EncounterTracker.update` of every (env, target) pair, in place.
+
+    The same arithmetic as :func:`cpa`, :func:`target_range`, :func:`relative_bearing`,
+    :func:`classify_encounter` and :func:`past_and_clear`, pair by pair, for own and target arrays of shape
+    (B, 1 or N, ...) (broadcast along axis 1, any strides). ``thresholds`` holds the overtaking
+    sector and head-on half width (rad), the tcpa (s), dcpa (m), detection (m) and clear (m) distances.
+    ``state`` (B, N) int8 holds the latched codes and receives the new ones; ``tcpa_out``, ``dcpa_out`` and
+    ``range_out`` (B, N) receive the geometry.
+    """
+    sector, width, tcpa_max, dcpa_max, detection, clear = thresholds
+    for b in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            po, ho, vo = _slot(p_own, j), _slot(psi_own, j), _slot(v_own, j)  # axis 1 broadcasts from 1
+            pt, ht, vt = _slot(p_tgt, j), _slot(psi_tgt, j), _slot(v_tgt, j)
+            r_n, r_e = p_tgt[b, pt, 0] - p_own[b, po, 0], p_tgt[b, pt, 1] - p_own[b, po, 1]
+            v_n, v_e = v_tgt[b, vt, 0] - v_own[b, vo, 0], v_tgt[b, vt, 1] - v_own[b, vo, 1]
+            vv = v_n * v_n + v_e * v_e
+            if vv >= RELATIVE_SPEED_EPS * RELATIVE_SPEED_EPS:
+                t_cpa = -(r_n * v_n + r_e * v_e) / vv
+                t = t_cpa
+            else:
+                t_cpa, t = math.inf, 0.0
+            d_n, d_e = r_n + v_n * t, r_e + v_e * t
+            d_cpa = math.sqrt(d_n * d_n + d_e * d_e)  # hypot up to round-off, at a tenth of its cost
+            distance = math.sqrt(r_n * r_n + r_e * r_e)
+            tcpa_out[b, j], dcpa_out[b, j], range_out[b, j] = t_cpa, d_cpa, distance
+            code = int(state[b, j])
+            if not valid[b, j]:
+                code = _NONE
+            elif code != _NONE:  # latched: held until past and clear
+                if (t_cpa < 0.0 or t_cpa == math.inf) and distance > clear:
+                    code = _NONE
+            elif 0.0 <= t_cpa < tcpa_max and d_cpa < dcpa_max and distance < detection:  # Rule 7 risk
+                beta = _wrap_pi(_wrap_pi(math.atan2(r_e, r_n)) - psi_own[b, ho])
+                alpha = _wrap_pi(_wrap_pi(math.atan2(-r_e, -r_n)) - psi_tgt[b, ht])
+                if abs(alpha) > sector:
+                    code = _OVERTAKING
+                elif abs(beta) > sector:
+                    code = _OVERTAKEN
+                elif abs(beta) <= width and abs(alpha) <= width:
+                    code = _HEAD_ON
+                elif beta >= 0.0:
+                    code = _CROSSING_GIVE_WAY
+                else:
+                    code = _CROSSING_STAND_ON
+            state[b, j] = code
+
+
 class EncounterTracker:
     """Batched encounter state that latches a type when first classified and holds it until past and clear.
 
@@ -169,29 +256,31 @@ class EncounterTracker:
         """Advance the state one step and return it (a copy), shape ``(B, N)``.
 
         Args:
-            p_own: Own positions (m), shape ``(B, 2)``.
-            psi_own: Own headings (rad), shape ``(B,)``.
-            v_own: Own velocities (m/s), shape ``(B, 2)``.
-            p_tgt: Target positions (m), shape ``(B, N, 2)``.
+            p_own: Own positions (m), shape ``(B, 2)``, or ``(B, N, 2)`` for an own ship per pair (e.g. every
+                traffic vessel against the ego, with the targets ``(B, 1, ...)``).
+            psi_own: Own headings (rad), shape ``(B,)`` or ``(B, N)``.
+            v_own: Own velocities (m/s), shape ``(B, 2)`` or ``(B, N, 2)``.
+            p_tgt: Target positions (m), shape ``(B, N, 2)`` (or ``(B, 1, 2)``, one target for all slots).
             psi_tgt: Target headings (rad), shape ``(B, N)``.
             v_tgt: Target velocities (m/s), shape ``(B, N, 2)``.
             valid: Which target slots hold a vessel, shape ``(B, N)``; all valid if omitted.
         """
-        p_own, v_own = np.asarray(p_own, float)[:, None], np.asarray(v_own, float)[:, None]
-        psi_own = np.asarray(psi_own, float)[:, None]
-        self.tcpa, self.dcpa = (np.broadcast_to(a, self.state.shape).copy() for a in cpa(p_own, v_own, p_tgt, v_tgt))
-        self.range = np.broadcast_to(target_range(p_own, p_tgt), self.state.shape).copy()
-        beta = relative_bearing(p_own, psi_own, p_tgt)
-        alpha = relative_bearing(p_tgt, psi_tgt, p_own)
-        fresh = np.where(risk_of_collision(self.tcpa, self.dcpa, self.range, self.config),
-                         encounter_geometry(beta, alpha, self.config), Encounter.NONE)
-        latched = self.state != Encounter.NONE
-        released = past_and_clear(self.tcpa, self.range, self.config)
-        state = np.where(latched, np.where(released, Encounter.NONE, self.state), fresh)
-        if valid is not None:
-            state = np.where(np.asarray(valid, bool), state, Encounter.NONE)
-        self.state = state.astype(np.int8)
-        return self.state.copy()
+        shape = self.state.shape
+        p_own, psi_own, v_own = (_pairs(a, shape, trailing, own=True)
+                                 for a, trailing in ((p_own, (2,)), (psi_own, ()), (v_own, (2,))))
+        p_tgt, psi_tgt, v_tgt = (_pairs(a, shape, trailing)
+                                 for a, trailing in ((p_tgt, (2,)), (psi_tgt, ()), (v_tgt, (2,))))
+        valid = np.ones(shape, bool) if valid is None else np.asarray(valid, bool)
+        valid = valid if valid.shape == shape else np.broadcast_to(valid, shape)
+        c = self.config
+        thresholds = np.array([np.deg2rad(c.overtaking_sector_deg), np.deg2rad(c.head_on_half_width_deg),
+                               c.tcpa_threshold_s, c.dcpa_threshold_m, c.detection_range_m, c.clear_distance_m])
+        self.tcpa, self.dcpa, self.range = np.empty(shape), np.empty(shape), np.empty(shape)
+        state = self.state.copy()
+        _track(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt, valid, thresholds, state, self.tcpa, self.dcpa,
+               self.range)
+        self.state = state
+        return state.copy()
 
     def reset(self, env_mask: np.ndarray | None = None) -> None:
         """Forget the encounters of the environments in ``env_mask`` (shape ``(B,)``; all if omitted)."""

@@ -3,13 +3,19 @@
 All positions are NED ``[north, east]`` in metres, velocities ``[v_north, v_east]`` in m/s (see
 :mod:`usv_mj.frames`), headings in rad clockwise from north. Every function broadcasts over leading batch
 axes: own-ship arrays shaped ``(B, 1, 2)`` against targets shaped ``(B, N, 2)`` give ``(B, N)`` results.
+
+Compiled (:mod:`usv_mj.jit`): the CPA of one pair, :func:`cpa_pair`, is a scalar kernel that the batched kernels
+of the TRG and the task layer call per entity pair; :func:`cpa` runs it over the broadcast pairs in one loop.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from usv_mj.frames import wrap_pi
+from usv_mj.jit import njit
 
 #: Relative speed (m/s) below which two vessels are treated as having no relative motion.
 RELATIVE_SPEED_EPS = 1e-6
@@ -71,18 +77,33 @@ def cpa(
     Returns:
         ``(tcpa, dcpa)`` in s and m, each shaped like the broadcast batch axes.
     """
-    p_own, p_tgt = np.asarray(p_own, float), np.asarray(p_tgt, float)
-    v_own, v_tgt = np.asarray(v_own, float), np.asarray(v_tgt, float)
-    # Written per component: no (..., 2) temporaries on the hot path (the TRG calls this on B x N x N pairs).
-    r_n, r_e = p_tgt[..., 0] - p_own[..., 0], p_tgt[..., 1] - p_own[..., 1]
-    v_n, v_e = v_tgt[..., 0] - v_own[..., 0], v_tgt[..., 1] - v_own[..., 1]
-    r_n, r_e, v_n, v_e = np.broadcast_arrays(r_n, r_e, v_n, v_e)
+    r = np.asarray(p_tgt, float) - np.asarray(p_own, float)
+    v = np.asarray(v_tgt, float) - np.asarray(v_own, float)
+    shape = r.shape
+    if v.shape != shape:  # (np.broadcast_to is slow: only where needed)
+        shape = np.broadcast(r, v).shape
+        r, v = np.broadcast_to(r, shape), np.broadcast_to(v, shape)
+    r, v = np.ascontiguousarray(r).reshape(-1, 2), np.ascontiguousarray(v).reshape(-1, 2)
+    tcpa, dcpa = np.empty(len(r)), np.empty(len(r))
+    _cpa_kernel(r, v, float(eps), tcpa, dcpa)
+    return tcpa.reshape(shape[:-1]), dcpa.reshape(shape[:-1])
+
+
+@njit
+def cpa_pair(r_n: float, r_e: float, v_n: float, v_e: float, eps: float) -> tuple[float, float]:
+    """``(tcpa, dcpa)`` (s, m) of one pair from its relative position (m) and velocity (m/s), as :func:`cpa`."""
     vv = v_n * v_n + v_e * v_e
-    moving = vv >= eps * eps
-    tcpa = np.where(moving, -(r_n * v_n + r_e * v_e) / np.where(moving, vv, 1.0), np.inf)
-    t = np.where(moving, tcpa, 0.0)
-    dcpa = np.hypot(r_n + v_n * t, r_e + v_e * t)
-    return tcpa, dcpa
+    tcpa = -(r_n * v_n + r_e * v_e) / vv if vv >= eps * eps else math.inf
+    t = tcpa if vv >= eps * eps else 0.0
+    d_n, d_e = r_n + v_n * t, r_e + v_e * t
+    return tcpa, math.sqrt(d_n * d_n + d_e * d_e)  # not hypot: 10x slower, and the metres never overflow
+
+
+@njit
+def _cpa_kernel(r, v, eps, tcpa, dcpa):
+    """:func:`cpa_pair` over flat pairs: relative positions ``r`` and velocities ``v`` (n, 2) -> (n,) outputs."""
+    for i in range(r.shape[0]):
+        tcpa[i], dcpa[i] = cpa_pair(r[i, 0], r[i, 1], v[i, 0], v[i, 1], eps)
 
 
 def is_closing(tcpa: np.ndarray) -> np.ndarray:

@@ -24,6 +24,8 @@ from usv_mj.colregs.compliance import (
 from usv_mj.colregs.config import ColregsConfig
 from usv_mj.colregs.encounter import Encounter, encounter_name
 
+_NONE = int(Encounter.NONE)  # a plain int: numpy compares arrays with IntEnum members through a slow path
+
 
 @dataclasses.dataclass(frozen=True)
 class EncounterRecord:
@@ -43,7 +45,8 @@ class ComplianceRecorder:
         records: Every judged encounter so far, in the order they ended.
     """
 
-    _FIELDS = ("t", "own_position", "own_heading", "own_velocity", "target_position", "target_heading")
+    _OWN_FIELDS = ("t", "own_position", "own_heading", "own_velocity")  # (B, ...) per step
+    _TARGET_FIELDS = ("target_position", "target_heading")  # (B, N, ...) per step
 
     def __init__(self, num_envs: int, num_targets: int, config: ColregsConfig | None = None):
         self.config = config or ColregsConfig()
@@ -90,9 +93,9 @@ class ComplianceRecorder:
             "target_heading": np.asarray(target_heading, float).copy(),
         })
         code = np.asarray(encounter, np.int8)
-        ended = (self._code != Encounter.NONE) & (code != self._code)
+        ended = (self._code != _NONE) & (code != self._code)
         done = self._judge(ended, self._step)
-        started = (code != Encounter.NONE) & (code != self._code)
+        started = (code != _NONE) & (code != self._code)
         self._start[started] = self._step
         self._code = code.copy()
         self._trim()
@@ -103,9 +106,9 @@ class ComplianceRecorder:
         if not self._history:
             return []
         envs = np.ones(self.shape[0], bool) if env_mask is None else np.asarray(env_mask, bool)
-        ended = (self._code != Encounter.NONE) & envs[:, None]
+        ended = (self._code != _NONE) & envs[:, None]
         done = self._judge(ended, self._step)
-        self._code[ended] = Encounter.NONE
+        self._code[ended] = _NONE
         self._trim()
         return done
 
@@ -125,19 +128,21 @@ class ComplianceRecorder:
             return []
         first = int(self._start[ended].min())
         rows = self._history[first - self._offset: last - self._offset + 1]
-        stack = {k: np.stack([r[k] for r in rows]) for k in self._FIELDS}  # (L, B, ...)
+        # (L, K, ...): only the K judged (env, target) pairs of each stored step.
+        stack = {k: np.stack([r[k][envs] for r in rows]) for k in self._OWN_FIELDS}
+        stack.update({k: np.stack([r[k][envs, targets] for r in rows]) for k in self._TARGET_FIELDS})
         length = len(rows)
         steps = first + np.arange(length)
         valid = steps[None, :] >= self._start[envs, targets][:, None]  # (K, L)
         codes = self._code[envs, targets]
         m = evaluate_compliance(
             codes,
-            stack["t"][:, envs].T,
-            stack["own_position"][:, envs].transpose(1, 0, 2),
-            stack["own_heading"][:, envs].T,
-            stack["own_velocity"][:, envs].transpose(1, 0, 2),
-            stack["target_position"][:, envs, targets].transpose(1, 0, 2),
-            stack["target_heading"][:, envs, targets].T,
+            stack["t"].T,
+            stack["own_position"].transpose(1, 0, 2),
+            stack["own_heading"].T,
+            stack["own_velocity"].transpose(1, 0, 2),
+            stack["target_position"].transpose(1, 0, 2),
+            stack["target_heading"].T,
             valid=valid,
             config=self.config,
         )
@@ -148,7 +153,7 @@ class ComplianceRecorder:
             code = int(codes[i])
             result = ComplianceResult(encounter_name(code), verdict == Verdict.PASSED, verdict,
                                       RULES_BY_ENCOUNTER[code], verdict_reason(code, verdict, mi, self.config))
-            t_row = stack["t"][:, e]
+            t_row = stack["t"][:, i]
             start = int(self._start[e, j]) - first
             done.append(EncounterRecord(int(e), int(j), float(t_row[start]), float(t_row[-1]), result))
         self.records.extend(done)
@@ -156,7 +161,7 @@ class ComplianceRecorder:
 
     def _trim(self) -> None:
         """Drop history no open encounter needs (keeps the last step)."""
-        open_ = self._code != Encounter.NONE
+        open_ = self._code != _NONE
         keep_from = int(self._start[open_].min()) if open_.any() else self._step
         drop = keep_from - self._offset
         if drop > 0:

@@ -23,12 +23,13 @@ from usv_mj.colregs import ComplianceRecorder, EncounterTracker
 from usv_mj.scenarios import ScenarioSpec, generate
 from usv_mj.tasks import rewards
 from usv_mj.tasks.config import TaskConfig
+from usv_mj.tasks.ego_state import advance_waypoints, vessel_ranges
 from usv_mj.tasks.geometry import circle_clearance, hulls_overlap, polygon_clearance
 from usv_mj.tasks.observations import encode
-from usv_mj.tasks.perception import Perception, ground_velocity, nearest_obstacles
+from usv_mj.tasks.perception import Perception, nearest_obstacles
 from usv_mj.tasks.recorder import EpisodeBuffer
-from usv_mj.tasks.scene import SceneArrays, padded_sizes, scene_arrays
-from usv_mj.traffic import Archetype, TrafficController, hull_max_speed
+from usv_mj.tasks.scene import SceneArrays, assign_rows, padded_sizes, scene_arrays
+from usv_mj.traffic import Archetype, TrafficController, ground_velocity, hull_max_speed
 from usv_mj.trg import attention_adjacency, build_trg
 from usv_mj.vessels import get_vessel
 from usv_mj.world import World, WorldConfig
@@ -133,7 +134,7 @@ class MaritimeEnv:
             self._sizes = {k: max(need[k], self._sizes[k]) for k in need}
             self.scene = scene_arrays(self.scenarios, config.max_traffic, self._sizes)
         scene = scene_arrays(new, config.max_traffic, self._sizes)
-        _assign_rows(self.scene, ids, scene)
+        assign_rows(self.scene, ids, scene)
         world.assign_vessels(ids, scene.vessels)
         hull = world.hull
         start_shaft = np.sqrt(np.maximum(scene.start_nu[..., 0], 0.0) * hull.d_surge[ids] / (2 * hull.k_forward[ids]))
@@ -190,32 +191,26 @@ class MaritimeEnv:
         world, scene = self.world, self.scene
         t = world.time
         self._apply_events(t)
-        eta, nu = world.eta(), world.nu()
-        traffic_action, _ = self.traffic(eta, nu)
+        traffic_action, _ = self.traffic(world.eta(), world.nu(), world.ground_velocity())
         actions = np.where(scene.active[..., None], traffic_action, 0.0)
         actions[:, 0] = action
         world.step(action=actions)
-        eta, nu = world.eta(), world.nu()
+        eta, nu, velocity = world.eta(), world.nu(), world.ground_velocity()
         t = world.time
 
         # Waypoints, collisions and goal on the true state.
-        ego, previous = eta[:, 0], self._last_position
-        self._path_length += np.linalg.norm(ego[:, :2] - previous, axis=-1)
+        ego = eta[:, 0]
+        before, goal = advance_waypoints(ego[:, :2], self._last_position, scene.waypoints, scene.num_waypoints,
+                                         self._waypoint, self._distance, self._path_length,
+                                         self.config.waypoint_radius_m)
+        after = self._distance.copy()
         self._last_position = ego[:, :2].copy()
-        advance = (self._waypoint_distance(ego[:, :2]) < self.config.waypoint_radius_m) & (
-            self._waypoint < scene.num_waypoints - 1)
-        self._waypoint = self._waypoint + advance
-        before = np.where(advance, self._waypoint_distance(previous), self._distance)
-        after = self._waypoint_distance(ego[:, :2])
-        self._distance = after
-        goal = (self._waypoint == scene.num_waypoints - 1) & (after < self.config.waypoint_radius_m)
         vessel_gap, obstacle_gap, collided = self._clearances(eta)
         self._min_distance = np.minimum(self._min_distance, np.minimum(vessel_gap.min(1), obstacle_gap))
-        h, w = self._map_size()
+        h, w = scene.map_size[:, 0], scene.map_size[:, 1]
         outside = (ego[:, 0] < -100) | (ego[:, 1] < -100) | (ego[:, 0] > h + 100) | (ego[:, 1] > w + 100)
 
         # Reward terms (Table 3).
-        velocity = ground_velocity(eta, nu)
         true_code = self.true_tracker.update(ego[:, :2], ego[:, 2], velocity[:, 0], eta[:, 1:, :2], eta[:, 1:, 2],
                                              velocity[:, 1:], valid=scene.active[:, 1:])
         rc = self.config.reward
@@ -253,10 +248,6 @@ class MaritimeEnv:
         return StepResult(self._observation, reward, terminated, truncated, terms, episodes, final)
 
     # ------------------------------------------------------------------------------------------------
-    def _map_size(self) -> tuple[np.ndarray, np.ndarray]:
-        sizes = np.array([s.static_map.size for s in self.scenarios])
-        return sizes[:, 0], sizes[:, 1]
-
     def _waypoint_distance(self, position: np.ndarray) -> np.ndarray:
         target = self.scene.waypoints[np.arange(self.num_envs), self._waypoint]
         return np.linalg.norm(target - position, axis=-1)
@@ -265,11 +256,10 @@ class MaritimeEnv:
         """Centre distances to active vessels (B, T), the obstacle surface clearance (B,), and collisions."""
         scene, ego = self.scene, eta[:, 0]
         active = scene.active[:, 1:]
-        gap = np.linalg.norm(eta[:, 1:, :2] - ego[:, None, :2], axis=-1)
+        gap = vessel_ranges(eta)
         vessel_gap = np.where(active, gap, np.inf)
         # Hull rectangles can only overlap within half their summed diagonals: test those pairs exactly.
-        reach = 0.5 * (np.hypot(scene.length[:, :1], scene.beam[:, :1]) + np.hypot(scene.length[:, 1:], scene.beam[:, 1:]))
-        near = active & (gap < reach)
+        near = active & (gap < 0.5 * (scene.diagonal[:, :1] + scene.diagonal[:, 1:]))
         overlap = np.zeros_like(near)
         if near.any():
             sim, slot = np.nonzero(near)
@@ -313,8 +303,8 @@ class MaritimeEnv:
             reading = world.sensors.read(advance=update)
             eta, nu = reading.eta, reading.nu
         t = world.time
-        if self._last_reading is not None and not fresh:
-            dropout = (t >= scene.dropout[:, 0]) & (t < scene.dropout[:, 1])
+        dropout = (t >= scene.dropout[:, 0]) & (t < scene.dropout[:, 1])
+        if self._last_reading is not None and not fresh and dropout.any():  # hold the last reading
             scope = scene.dropout[:, 2]
             hold = np.zeros((self.num_envs, self.num_vessels), bool)
             hold[:, 0] = dropout & (scope != 2)
@@ -327,16 +317,17 @@ class MaritimeEnv:
             self._last_reading[0][update], self._last_reading[1][update] = eta[update], nu[update]
         ego_eta, ego_nu = eta[:, 0], nu[:, 0]
         visible = scene.active[:, 1:] & (t[:, None] >= scene.appear_time[:, 1:])
-        in_range = np.linalg.norm(eta[:, 1:, :2] - ego_eta[:, None, :2], axis=-1) <= config.perception_range_m
+        in_range = vessel_ranges(eta) <= config.perception_range_m
         centre, radius, valid, _ = nearest_obstacles(ego_eta[:, :2], scene, config.max_obstacles,
                                                      config.obstacle_range_m)
         perception = Perception(ego_eta, ego_nu, eta[:, 1:], nu[:, 1:], visible & in_range, centre, radius, valid)
-        ego_velocity, vessel_velocity = perception.ego_velocity, perception.vessel_velocity
+        velocity = ground_velocity(eta, nu)  # = perception.ego_velocity and .vessel_velocity, computed once
+        ego_velocity, vessel_velocity = velocity[:, 0], velocity[:, 1:]
         code = self.ego_tracker.update(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2],
                                        vessel_velocity, valid=perception.vessel_valid)
         trg = build_trg(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2], vessel_velocity,
                         perception.vessel_valid, centre, radius, valid, encounter=code, config=config.trg)
-        observation = encode(perception, trg, attention_adjacency(trg), self, code)
+        observation = encode(perception, trg, attention_adjacency(trg), self, code, (ego_velocity, vessel_velocity))
         if not self._observation or update.all():
             self._observation = observation
         else:
@@ -388,12 +379,3 @@ def _mask(ids: np.ndarray, n: int) -> np.ndarray:
     mask = np.zeros(n, bool)
     mask[ids] = True
     return mask
-
-
-def _assign_rows(target: SceneArrays, ids: np.ndarray, source: SceneArrays) -> None:
-    for field in dataclasses.fields(target):
-        if field.name == "vessels":
-            for k, i in enumerate(ids):
-                target.vessels[i] = source.vessels[k]
-        else:
-            getattr(target, field.name)[ids] = getattr(source, field.name)

@@ -4,13 +4,33 @@ A hull footprint is its oriented rectangle (length L along the heading, beam B a
 origin. Static obstacles are circles (north, east, radius) and polygons (land, coastlines) padded into
 arrays of shape (B, P, K, 2) with a vertex count per polygon. All positions [north, east] m, headings rad
 clockwise from north.
+
+Compiled (:mod:`usv_mj.jit`): the point-to-polygon distance (:func:`polygon_distance`), the hull-to-polygon
+clearance (:func:`polygon_clearance`) and the hull-to-circle clearance (:func:`circle_clearance`) are kernels
+over every (sim, probe, obstacle), since a vectorised form needs ``(B, Q, P, K)`` temporaries each step. The
+polygon kernels loop over each polygon's real edges only, so padding costs nothing. Each sim is computed from
+its own data only, so sim ``k`` of a batch equals its one-sim result bit for bit. The footprint helpers and the
+separating-axis test (rare: only hulls already within reach) stay numpy.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+
+from usv_mj.jit import njit
+
+
+def _f64(array) -> np.ndarray:
+    return np.ascontiguousarray(array, np.float64)
+
+
+def _per_sim(value, batch: int) -> np.ndarray:
+    """A per-sim float64 array (batch,), broadcasting a scalar only where needed (np.broadcast_to is slow)."""
+    value = _f64(value)
+    return value if value.shape == (batch,) else _f64(np.broadcast_to(value, (batch,)))
 
 
 def to_body(offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -34,13 +54,31 @@ def footprint_corners(position: np.ndarray, heading: np.ndarray, length: np.ndar
 def circle_clearance(position, heading, length, beam, circles, valid) -> np.ndarray:
     """Distance (m) from each hull rectangle (B,) to each circle's surface (B, C); negative when overlapping.
 
-    Exact: the circle centre is expressed in the body frame and clamped to the rectangle.
+    Exact: the circle centre is expressed in the body frame (:func:`to_body`) and clamped to the rectangle.
+    Invalid circles get +inf.
     """
-    offset = to_body(circles[..., :2] - position[:, None, :], heading[:, None])  # (B, C, 2)
-    half = np.stack([0.5 * length, 0.5 * beam], axis=-1)[:, None, :]
-    nearest = np.clip(offset, -half, half)
-    clearance = np.linalg.norm(offset - nearest, axis=-1) - circles[..., 2]
-    return np.where(valid, clearance, np.inf)
+    b, heading, circles = len(position), np.asarray(heading, np.float64), _f64(circles)
+    valid = np.ascontiguousarray(valid, bool)
+    if valid.shape != circles.shape[:2]:
+        valid = np.ascontiguousarray(np.broadcast_to(valid, circles.shape[:2]))
+    clearance = np.empty(circles.shape[:2])
+    _circle_clearance_kernel(_f64(position), np.cos(heading), np.sin(heading), _per_sim(length, b),
+                             _per_sim(beam, b), circles, valid, clearance)
+    return clearance
+
+
+@njit
+def _circle_clearance_kernel(position, cos, sin, length, beam, circles, valid, clearance):
+    """:func:`circle_clearance` of every (sim, circle)."""
+    for b in range(circles.shape[0]):
+        c, s, half_l, half_b = cos[b], sin[b], 0.5 * length[b], 0.5 * beam[b]
+        for j in range(circles.shape[1]):
+            north, east = circles[b, j, 0] - position[b, 0], circles[b, j, 1] - position[b, 1]
+            ahead, starboard = c * north + s * east, (-s) * north + c * east
+            out_l = ahead - (-half_l if ahead < -half_l else (half_l if ahead > half_l else ahead))
+            out_b = starboard - (-half_b if starboard < -half_b else (half_b if starboard > half_b else starboard))
+            gap = math.sqrt(out_l * out_l + out_b * out_b) - circles[b, j, 2]
+            clearance[b, j] = gap if valid[b, j] else math.inf
 
 
 def hulls_overlap(pos_a, head_a, len_a, beam_a, pos_b, head_b, len_b, beam_b) -> np.ndarray:
@@ -106,40 +144,73 @@ def polygon_distance(points: np.ndarray, vertices: np.ndarray, counts: np.ndarra
     Returns:
       distance (B, Q, P) and nearest points (B, Q, P, 2) (zeros where not computed).
     """
-    b, q = points.shape[:2]
-    p = vertices.shape[1]
-    distance = np.full((b, q, p), np.inf)
-    nearest_out = np.zeros((b, q, p, 2))
-    pairs = (counts > 0) if candidate is None else (np.asarray(candidate, bool) & (counts > 0))
-    sim, poly = np.nonzero(pairs)
-    if len(sim) == 0:
-        return distance, nearest_out
-    start, count, pts = vertices[sim, poly], counts[sim, poly], points[sim]  # (n, K, 2), (n,), (n, Q, 2)
-    index = np.arange(start.shape[1])
-    following = np.where(index[None, :] + 1 < count[:, None], index + 1, 0)  # the closing edge goes back to 0
-    end = np.take_along_axis(start, following[..., None], axis=1)
-    seg = end - start
-    rel = pts[:, :, None, :] - start[:, None]  # (n, Q, K, 2)
-    length2 = (seg**2).sum(-1)[:, None]
-    t = np.clip((rel * seg[:, None]).sum(-1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    nearest = start[:, None] + t[..., None] * seg[:, None]
-    diff = pts[:, :, None, :] - nearest
-    dist = np.sqrt((diff**2).sum(-1))
-    real = (index[None, :] < count[:, None])[:, None]  # (n, 1, K)
-    dist = np.where(real, dist, np.inf)
-    k = dist.argmin(axis=-1)
-    best = np.take_along_axis(dist, k[..., None], axis=-1)[..., 0]
-    point = np.take_along_axis(nearest, k[..., None, None], axis=-2)[..., 0, :]
-    # Inside test by ray casting along +east, over the real edges only.
-    y, x = pts[..., 0][..., None], pts[..., 1][..., None]
-    y0, x0, y1, x1 = start[:, None, :, 0], start[:, None, :, 1], end[:, None, :, 0], end[:, None, :, 1]
-    straddle = (y0 > y) != (y1 > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_cross = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    inside = ((straddle & (x < x_cross) & real).sum(-1) % 2) == 1
-    distance[sim, :, poly] = np.where(inside, -best, best)
-    nearest_out[sim, :, poly] = point
-    return distance, nearest_out
+    points, vertices, counts = _f64(points), _f64(vertices), np.ascontiguousarray(counts, np.int64)
+    b, q, p = points.shape[0], points.shape[1], vertices.shape[1]
+    candidate = np.ones((b, p), bool) if candidate is None else np.ascontiguousarray(candidate, bool)
+    distance, nearest = np.empty((b, q, p)), np.empty((b, q, p, 2))
+    _polygon_distance_kernel(points, vertices, counts, candidate, distance, nearest)
+    return distance, nearest
+
+
+@njit
+def _edge_point(north, east, n0, e0, seg_n, seg_e, length2):
+    """Squared distance (m^2) from a point to the edge from (n0, e0) along (seg_n, seg_e) (``length2`` its
+    squared length), and the edge point nearest to it: the projection clamped to the edge."""
+    along = (north - n0) * seg_n + (east - e0) * seg_e
+    # clip(along / length2, 0, 1) (length2 = 0 gives along = 0), dividing only when the projection is inside
+    t = 0.0 if along <= 0.0 else (1.0 if along >= length2 else along / length2)
+    q_n, q_e = n0 + t * seg_n, e0 + t * seg_e
+    d_n, d_e = north - q_n, east - q_e
+    return d_n * d_n + d_e * d_e, q_n, q_e
+
+
+@njit
+def _crosses(north, east, n0, e0, n1, e1) -> bool:
+    """Whether the ray from the point along +east crosses the edge (n0, e0)-(n1, e1) (ray casting)."""
+    return (n0 > north) != (n1 > north) and east < e0 + (north - n0) * (e1 - e0) / (n1 - n0)
+
+
+@njit
+def _is_nearer(d2, best, first) -> bool:
+    """Whether an edge at squared distance ``d2`` replaces the best so far (``np.argmin``: first minimum, or first
+    NaN). Squares compare like distances (sqrt is monotonic), so one root is taken at the end."""
+    return first or d2 < best or (d2 != d2 and best == best)
+
+
+@njit
+def point_polygon(north: float, east: float, vertices: np.ndarray, count: int) -> tuple[float, float, float]:
+    """Signed distance (m, negative inside) from a point to one polygon's boundary, and the nearest boundary point.
+
+    ``vertices`` (K, 2) of which the first ``count`` (>= 1) are real; the closing edge goes back to vertex 0.
+    The nearest point is that of the nearest edge (the first on ties); inside is an odd number of crossings.
+    """
+    best, near_n, near_e, crossings = math.inf, 0.0, 0.0, 0
+    for k in range(count):
+        n0, e0 = vertices[k, 0], vertices[k, 1]
+        following = k + 1 if k + 1 < count else 0
+        n1, e1 = vertices[following, 0], vertices[following, 1]
+        seg_n, seg_e = n1 - n0, e1 - e0
+        d2, q_n, q_e = _edge_point(north, east, n0, e0, seg_n, seg_e, seg_n * seg_n + seg_e * seg_e)
+        if _is_nearer(d2, best, k == 0):
+            best, near_n, near_e = d2, q_n, q_e
+        if _crosses(north, east, n0, e0, n1, e1):
+            crossings += 1
+    root = math.sqrt(best)
+    return (-root if crossings % 2 == 1 else root), near_n, near_e
+
+
+@njit
+def _polygon_distance_kernel(points, vertices, counts, candidate, distance, nearest):
+    """:func:`point_polygon` of every (sim, point, polygon); +inf and (0, 0) where not a non-empty candidate."""
+    for b in range(points.shape[0]):
+        for j in range(vertices.shape[1]):
+            compute = candidate[b, j] and counts[b, j] > 0
+            for i in range(points.shape[1]):
+                if compute:
+                    distance[b, i, j], nearest[b, i, j, 0], nearest[b, i, j, 1] = point_polygon(
+                        points[b, i, 0], points[b, i, 1], vertices[b, j], counts[b, j])
+                else:
+                    distance[b, i, j], nearest[b, i, j, 0], nearest[b, i, j, 1] = math.inf, 0.0, 0.0
 
 
 def polygon_clearance(position, heading, length, beam, vertices, counts, bounds=None,
@@ -151,14 +222,56 @@ def polygon_clearance(position, heading, length, beam, vertices, counts, bounds=
     ``bounds`` (bounding circles, :func:`bounding_circles`) skip polygons farther than ``reach`` + half the hull
     length: they get +inf (an exact clearance is only needed near them).
     """
-    if vertices.shape[1] == 0:
-        return np.zeros((len(position), 0)), np.zeros((len(position), 0, 2))
-    candidate = None
-    if bounds is not None:
-        centre, radius = bounds
-        gap = np.linalg.norm(centre - position[:, None], axis=-1) - radius
-        candidate = gap <= reach + 0.5 * np.asarray(length)[:, None]
-    corners = footprint_corners(position, heading, length, beam)  # (B, 4, 2)
-    probes = np.concatenate([position[:, None, :], corners], axis=1)  # (B, 5, 2)
-    distance, nearest = polygon_distance(probes, vertices, counts, candidate)
-    return distance.min(axis=1), nearest[:, 0]
+    b, p = len(position), vertices.shape[1]
+    if p == 0:
+        return np.zeros((b, 0)), np.zeros((b, 0, 2))
+    heading = np.asarray(heading, np.float64)
+    bounded = bounds is not None
+    centre, radius = (_f64(bounds[0]), _f64(bounds[1])) if bounded else (np.zeros((b, p, 2)), np.zeros((b, p)))
+    clearance, nearest = np.empty((b, p)), np.empty((b, p, 2))
+    _polygon_clearance_kernel(_f64(position), np.cos(heading), np.sin(heading), _per_sim(length, b),
+                              _per_sim(beam, b), _f64(vertices), np.ascontiguousarray(counts, np.int64), bounded,
+                              centre, radius, float(reach), clearance, nearest)
+    return clearance, nearest
+
+
+@njit
+def _polygon_clearance_kernel(position, cos, sin, length, beam, vertices, counts, bounded, centre, radius, reach,
+                              clearance, nearest):
+    """Per (sim, polygon): the bounding-circle test (if ``bounded``), then :func:`point_polygon` of the hull
+    centre and its four corners (as :func:`footprint_corners`) in one pass over the edges; writes the smallest
+    signed distance (``np.min`` semantics: NaN propagates) and the centre's nearest point."""
+    signs = ((0.0, 0.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))  # centre, then the corners
+    probe_n, probe_e, best, near_n, near_e = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    crossings = np.empty(5, np.int64)
+    for b in range(position.shape[0]):
+        p_n, p_e, c, s = position[b, 0], position[b, 1], cos[b], sin[b]
+        half_l, half_b = 0.5 * length[b], 0.5 * beam[b]
+        probe_n[0], probe_e[0] = p_n, p_e
+        for i in range(1, 5):
+            ahead, starboard = signs[i][0] * half_l, signs[i][1] * half_b
+            probe_n[i], probe_e[i] = p_n + (c * ahead - s * starboard), p_e + (s * ahead + c * starboard)
+        for j in range(vertices.shape[1]):
+            g_n, g_e, count = centre[b, j, 0] - p_n, centre[b, j, 1] - p_e, counts[b, j]
+            if count == 0 or (bounded and not math.sqrt(g_n * g_n + g_e * g_e) - radius[b, j] <= reach + half_l):
+                clearance[b, j], nearest[b, j, 0], nearest[b, j, 1] = math.inf, 0.0, 0.0
+                continue
+            crossings[:] = 0
+            for k in range(count):
+                n0, e0 = vertices[b, j, k, 0], vertices[b, j, k, 1]
+                following = k + 1 if k + 1 < count else 0
+                n1, e1 = vertices[b, j, following, 0], vertices[b, j, following, 1]
+                seg_n, seg_e = n1 - n0, e1 - e0
+                length2 = seg_n * seg_n + seg_e * seg_e
+                for i in range(5):
+                    d2, q_n, q_e = _edge_point(probe_n[i], probe_e[i], n0, e0, seg_n, seg_e, length2)
+                    if _is_nearer(d2, best[i], k == 0):
+                        best[i], near_n[i], near_e[i] = d2, q_n, q_e
+                    if _crosses(probe_n[i], probe_e[i], n0, e0, n1, e1):
+                        crossings[i] += 1
+            lowest = 0.0
+            for i in range(5):
+                root = math.sqrt(best[i])
+                signed = -root if crossings[i] % 2 == 1 else root
+                lowest = signed if (i == 0 or signed < lowest or signed != signed) else lowest
+            clearance[b, j], nearest[b, j, 0], nearest[b, j, 1] = lowest, near_n[0], near_e[0]

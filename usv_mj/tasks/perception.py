@@ -3,15 +3,21 @@
 Built from the sensor reading (noisy, delayed; or the truth with ``observe_truth``), with the scenario's
 perception effects applied: vessels beyond the perception range or hidden (a ghost vessel before it appears)
 are invalid, and during a sensor dropout the last reading is held.
+
+Compiled (:mod:`usv_mj.jit`): :func:`nearest_obstacles` is one kernel per step (surface distance to every circle
+and nearby polygon, then a stable partial sort per sim), each sim from its own data only.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 
 import numpy as np
 
-from usv_mj.tasks.geometry import polygon_distance
+from usv_mj.jit import njit
+from usv_mj.tasks.geometry import point_polygon  # inlined: numba's cache does not see its edits
 
 
 @dataclasses.dataclass
@@ -52,26 +58,48 @@ def nearest_obstacles(position: np.ndarray, scene, slots: int, max_range: float)
     b = len(position)
     if slots == 0:
         return np.zeros((b, 0, 2)), np.zeros((b, 0)), np.zeros((b, 0), bool), np.zeros((b, 0))
-    circles = scene.circles
-    centre_dist = np.linalg.norm(circles[..., :2] - position[:, None], axis=-1) - circles[..., 2]
-    circle_gap = np.where(scene.circle_valid, centre_dist, np.inf)
-    if scene.polygons.shape[1]:
-        reach = np.linalg.norm(scene.polygon_centre - position[:, None], axis=-1) - scene.polygon_radius
-        poly_gap, poly_point = polygon_distance(position[:, None], scene.polygons, scene.polygon_counts,
-                                                candidate=reach <= max_range)
-        poly_gap, poly_point = poly_gap[:, 0], poly_point[:, 0]
-    else:
-        poly_gap, poly_point = np.zeros((b, 0)), np.zeros((b, 0, 2))
-    centres = np.concatenate([circles[..., :2], poly_point], axis=1)
-    radii = np.concatenate([circles[..., 2], np.zeros(poly_gap.shape)], axis=1)
-    gaps = np.concatenate([circle_gap, poly_gap], axis=1)
-    if gaps.shape[1] < slots:  # fewer candidates than slots: pad with empty ones
-        pad = slots - gaps.shape[1]
-        centres = np.concatenate([centres, np.zeros((b, pad, 2))], 1)
-        radii = np.concatenate([radii, np.zeros((b, pad))], 1)
-        gaps = np.concatenate([gaps, np.full((b, pad), np.inf)], 1)
-    order = np.argsort(gaps, axis=1, kind="stable")[:, :slots]
-    gap = np.take_along_axis(gaps, order, axis=1)
-    valid = np.isfinite(gap) & (gap <= max_range)
-    return (np.take_along_axis(centres, order[..., None], axis=1), np.take_along_axis(radii, order, axis=1), valid,
-            gap)
+    f64 = functools.partial(np.ascontiguousarray, dtype=np.float64)
+    out = np.empty((b, slots, 2)), np.empty((b, slots)), np.empty((b, slots), bool), np.empty((b, slots))
+    _nearest_kernel(f64(position), f64(scene.circles), np.ascontiguousarray(scene.circle_valid, bool),
+                    f64(scene.polygons), np.ascontiguousarray(scene.polygon_counts, np.int64),
+                    f64(scene.polygon_centre), f64(scene.polygon_radius), float(max_range), *out)
+    return out
+
+
+@njit
+def _after(a: float, b: float) -> bool:
+    """Whether key ``a`` sorts strictly after ``b`` (ascending, NaN last, as numpy sorts)."""
+    return a > b or (a != a and b == b)
+
+
+@njit
+def _nearest_kernel(position, circles, circle_valid, polygons, counts, polygon_centre, polygon_radius, max_range,
+                    centre, radius, valid, gap):
+    """Candidates in the order circles, polygons, then empty padding (so there are at least S); each sim keeps
+    the S smallest gaps by insertion, stable like ``np.argsort(kind="stable")``."""
+    n_c, n_p, slots = circles.shape[1], polygons.shape[1], gap.shape[1]
+    for b in range(position.shape[0]):
+        p_n, p_e, filled = position[b, 0], position[b, 1], 0
+        for m in range(max(n_c + n_p, slots)):
+            c_n, c_e, r, g = 0.0, 0.0, 0.0, math.inf  # empty padding
+            if m < n_c:
+                c_n, c_e, r = circles[b, m, 0], circles[b, m, 1], circles[b, m, 2]
+                d_n, d_e = c_n - p_n, c_e - p_e
+                g = math.sqrt(d_n * d_n + d_e * d_e) - r if circle_valid[b, m] else math.inf
+            elif m < n_c + n_p:
+                k = m - n_c
+                d_n, d_e = polygon_centre[b, k, 0] - p_n, polygon_centre[b, k, 1] - p_e
+                if counts[b, k] > 0 and math.sqrt(d_n * d_n + d_e * d_e) - polygon_radius[b, k] <= max_range:
+                    g, c_n, c_e = point_polygon(p_n, p_e, polygons[b, k], counts[b, k])
+            at = filled
+            while at > 0 and _after(gap[b, at - 1], g):
+                at -= 1
+            if at == slots:
+                continue
+            for i in range(min(filled, slots - 1), at, -1):  # shift the tail down, dropping the last when full
+                gap[b, i], radius[b, i] = gap[b, i - 1], radius[b, i - 1]
+                centre[b, i, 0], centre[b, i, 1] = centre[b, i - 1, 0], centre[b, i - 1, 1]
+            gap[b, at], radius[b, at], centre[b, at, 0], centre[b, at, 1] = g, r, c_n, c_e
+            filled = min(filled + 1, slots)
+        for i in range(slots):
+            valid[b, i] = math.isfinite(gap[b, i]) and gap[b, i] <= max_range

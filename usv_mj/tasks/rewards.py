@@ -25,6 +25,11 @@ import dataclasses
 import numpy as np
 
 from usv_mj.colregs import Encounter
+from usv_mj.jit import njit
+
+_HEAD_ON, _CROSSING_GIVE_WAY, _CROSSING_STAND_ON, _OVERTAKING = (
+    int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.CROSSING_STAND_ON),
+    int(Encounter.OVERTAKING))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,16 +86,30 @@ def colregs(encounter: np.ndarray, yaw_rate: np.ndarray, ranges: np.ndarray, con
       yaw_rate: the ego's yaw rate r (rad/s, > 0 to starboard), (B,).
       ranges: ranges to the vessels (m), (B, V).
     """
-    turn = np.rad2deg(yaw_rate)[:, None] / config.yaw_rate_ref_deg
-    give_way = (encounter == Encounter.HEAD_ON) | (encounter == Encounter.CROSSING_GIVE_WAY)
-    stand_on = encounter == Encounter.CROSSING_STAND_ON
-    overtaking = encounter == Encounter.OVERTAKING
-    term = np.where(give_way, np.clip(turn, -1.0, 1.0), 0.0)
-    term = np.where(stand_on, -np.clip(-turn, 0.0, 1.0), term)
-    term = np.where(overtaking, -np.clip((config.d_warn - ranges) / (config.d_warn - config.d_safe), 0, 1), term)
-    active = give_way | stand_on | overtaking
-    count = active.sum(axis=-1)
-    return np.where(count > 0, term.sum(axis=-1) / np.maximum(count, 1), 0.0)
+    encounter, ranges = np.asarray(encounter), np.asarray(ranges, float)
+    turn = np.rad2deg(np.asarray(yaw_rate, float)) / config.yaw_rate_ref_deg
+    out = np.empty(encounter.shape[0])
+    _colregs(encounter, turn, ranges, float(config.d_warn), float(config.d_safe), out)
+    return out
+
+
+@njit
+def _colregs(encounter, turn, ranges, d_warn, d_safe, out):
+    """:func:`colregs` of every sim into ``out`` (B,): ``turn`` (B,) is r / r_ref, ``ranges`` (B, V) m."""
+    for b in range(encounter.shape[0]):
+        total, count = 0.0, 0
+        for j in range(encounter.shape[1]):
+            code = encounter[b, j]
+            if code == _HEAD_ON or code == _CROSSING_GIVE_WAY:  # reward a starboard turn
+                total += min(max(turn[b], -1.0), 1.0)
+            elif code == _CROSSING_STAND_ON:  # penalise a port turn
+                total += -min(max(-turn[b], 0.0), 1.0)
+            elif code == _OVERTAKING:  # penalise closing within D_warn
+                total += -min(max((d_warn - ranges[b, j]) / (d_warn - d_safe), 0.0), 1.0)
+            else:
+                continue
+            count += 1
+        out[b] = total / count if count > 0 else 0.0
 
 
 def smooth(action: np.ndarray, previous_action: np.ndarray, config: RewardConfig) -> np.ndarray:

@@ -38,6 +38,8 @@ class SceneArrays:
     speed: np.ndarray  # (n, V) m/s
     length: np.ndarray  # (n, V) m
     beam: np.ndarray  # (n, V) m
+    diagonal: np.ndarray  # (n, V) m: hull diagonal hypot(length, beam), for the cheap collision pre-test
+    map_size: np.ndarray  # (n, 2) m: the static map's extent [north, east]
     waypoints: np.ndarray  # (n, M, 2)
     num_waypoints: np.ndarray  # (n,)
     circles: np.ndarray  # (n, C, 3)
@@ -60,7 +62,8 @@ def scene_arrays(scenarios: Sequence[ScenarioSpec], max_traffic: int, sizes: dic
     out = SceneArrays(
         vessels=[], start_eta=np.zeros((n, v, 3)), start_nu=np.zeros((n, v, 3)), active=np.zeros((n, v), bool),
         archetype=np.zeros((n, v), np.int64), aggressiveness=np.zeros((n, v)), course=np.zeros((n, v)),
-        speed=np.zeros((n, v)), length=np.ones((n, v)), beam=np.ones((n, v)),
+        speed=np.zeros((n, v)), length=np.ones((n, v)), beam=np.ones((n, v)), diagonal=np.ones((n, v)),
+        map_size=np.zeros((n, 2)),
         waypoints=np.zeros((n, sizes["M"], 2)), num_waypoints=np.zeros(n, np.int64),
         circles=np.zeros((n, sizes["C"], 3)), circle_valid=np.zeros((n, sizes["C"]), bool),
         polygons=np.zeros((n, sizes["P"], sizes["K"], 2)), polygon_counts=np.zeros((n, sizes["P"]), np.int64),
@@ -92,6 +95,7 @@ def scene_arrays(scenarios: Sequence[ScenarioSpec], max_traffic: int, sizes: dic
         out.vessels.append(row)
         out.length[b] = [p.length for p in row]
         out.beam[b] = [p.beam for p in row]
+        out.map_size[b] = scenario.static_map.size
         path = np.asarray(scenario.reference_path)[1:]  # the start is not a waypoint to reach
         if len(path) > sizes["M"]:
             raise ValueError(f"scenario {scenario.index} has {len(path)} waypoints, more than {sizes['M']}")
@@ -105,10 +109,21 @@ def scene_arrays(scenarios: Sequence[ScenarioSpec], max_traffic: int, sizes: dic
         out.circle_valid[b, :len(circles)] = True
         for event in scenario.events:
             _apply_event(out, b, event, max_traffic)
+    out.diagonal = np.hypot(out.length, out.beam)
     polygons = [list(s.static_map.polygons) + list(s.static_map.coastlines) for s in scenarios]
     out.polygons, out.polygon_counts = pad_polygons(polygons, sizes["P"], sizes["K"])
     out.polygon_centre, out.polygon_radius = bounding_circles(out.polygons, out.polygon_counts)
     return out
+
+
+def assign_rows(target: SceneArrays, ids: np.ndarray, source: SceneArrays) -> None:
+    """Copy the n rows of ``source`` into rows ``ids`` (n,) of ``target`` (sims starting new episodes)."""
+    for field in dataclasses.fields(target):
+        if field.name == "vessels":
+            for k, i in enumerate(ids):
+                target.vessels[i] = source.vessels[k]
+        else:
+            getattr(target, field.name)[ids] = getattr(source, field.name)
 
 
 def _apply_event(out: SceneArrays, b: int, event, max_traffic: int) -> None:

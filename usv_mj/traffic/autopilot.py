@@ -49,11 +49,14 @@ not Froude-similar and falls into a limit cycle with these gains: it needs about
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from usv_mj.colregs.config import check_range
 from usv_mj.frames import wrap_pi
+from usv_mj.jit import njit
+from usv_mj.traffic.geometry import wrap_angle
 
 #: Reference length of the gains (m): the Otter, whose Froude time scale sqrt(L / L_ref) is 1.
 REFERENCE_LENGTH = 2.0
@@ -202,39 +205,85 @@ class Autopilot:
         eta, nu = np.asarray(eta, float), np.asarray(nu, float)
         if eta.shape != (*shape, 3) or nu.shape != (*shape, 3):
             raise ValueError(f"Autopilot: eta and nu must have shape {(*shape, 3)}, got {eta.shape} and {nu.shape}")
-        course = np.broadcast_to(np.asarray(course, float), shape)
-        speed = np.clip(np.broadcast_to(np.asarray(speed, float), shape), 0.0, self.max_speed)
-        if not (np.isfinite(course).all() and np.isfinite(speed).all()):
+        course, speed = _batch(course, shape, float), _batch(speed, shape, float)  # speed clipped by the kernel
+        if not _commands_valid(course, speed):
             raise ValueError("Autopilot: desired course or speed contains NaN or inf")
-        active = np.ones(shape, bool) if active is None else np.broadcast_to(np.asarray(active, bool), shape)
-        delta = self._heading(wrap_pi(course - self.measured_course(eta, nu)), nu[..., 2], active)
-        tau = self._speed(speed, nu[..., 0], active)
-        return np.where(active[..., None], np.stack([delta, tau], axis=-1), 0.0)
-
-    def _heading(self, error: np.ndarray, yaw_rate: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """δ = k_p e + k_i ∫ e dt - k_d r, saturated to [-1, 1], with conditional integration."""
+        active = np.ones(shape, bool) if active is None else _batch(active, shape, bool)
         c = self.config
-        raw = c.heading_kp * error + self.heading_ki * self.heading_integral - self.heading_kd * yaw_rate
-        winding = (np.abs(raw) >= 1.0) & (np.sign(error) == np.sign(raw))
-        integrate = active & ~winding & (np.abs(error) < np.deg2rad(c.integral_zone_deg))
-        bound = 1.0 / np.maximum(self.heading_ki, 1e-12)
-        self.heading_integral = np.where(
-            integrate, np.clip(self.heading_integral + error * self.dt, -bound, bound), self.heading_integral)
-        delta = c.heading_kp * error + self.heading_ki * self.heading_integral - self.heading_kd * yaw_rate
-        return np.clip(delta, -1.0, 1.0)
+        gains = np.array([c.heading_kp, np.deg2rad(c.integral_zone_deg), c.speed_kp, self.dt, c.cog_min_speed_fraction])
+        eta, nu = np.ascontiguousarray(eta), np.ascontiguousarray(nu)
+        action = np.empty((*shape, 2))
+        _control(eta, nu, course, speed, active, self.max_speed, self.heading_kd, self.heading_ki, self.speed_ki,
+                 gains, c.track_course_over_ground, self.heading_integral, self.speed_integral, action)
+        return action
 
-    def _speed(self, speed: np.ndarray, surge: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """τ = u_d / u_max + k_p ê_u + k_i ∫ ê_u dt, saturated to [-1, 1], with conditional integration."""
-        c = self.config
-        error = (speed - surge) / self.max_speed
-        feed_forward = speed / self.max_speed
-        raw = feed_forward + c.speed_kp * error + self.speed_ki * self.speed_integral
-        winding = (np.abs(raw) >= 1.0) & (np.sign(error) == np.sign(raw))
-        bound = 1.0 / np.maximum(self.speed_ki, 1e-12)
-        self.speed_integral = np.where(active & ~winding,
-                                       np.clip(self.speed_integral + error * self.dt, -bound, bound),
-                                       self.speed_integral)
-        return np.clip(feed_forward + c.speed_kp * error + self.speed_ki * self.speed_integral, -1.0, 1.0)
+
+def _batch(value, shape: tuple[int, int], dtype) -> np.ndarray:
+    """``value`` as a C-contiguous (B, V) array of ``dtype`` (broadcast where needed)."""
+    array = np.asarray(value, dtype)
+    return np.ascontiguousarray(array if array.shape == shape else np.broadcast_to(array, shape))
+
+
+@njit
+def _commands_valid(course, speed) -> bool:
+    """Whether every desired course is finite and no desired speed is NaN (±inf speeds clip to [0, u_max])."""
+    for b in range(course.shape[0]):
+        for j in range(course.shape[1]):
+            if not math.isfinite(course[b, j]) or math.isnan(speed[b, j]):
+                return False
+    return True
+
+
+@njit
+def _saturated_loop(error, raw, integral, increment, bound, integrate):
+    """The anti-windup rule (module docstring): the new integral of one loop with output ``raw``."""
+    winding = abs(raw) >= 1.0 and _sign(error) == _sign(raw)
+    return min(max(integral + increment, -bound), bound) if integrate and not winding else integral
+
+
+@njit
+def _sign(x):
+    """np.sign of one value: -1, 0 or 1 (0 for NaN)."""
+    return 1 if x > 0.0 else (-1 if x < 0.0 else 0)
+
+
+@njit
+def _control(eta, nu, course, speed, active, max_speed, heading_kd, heading_ki, speed_ki, gains, track_cog,
+             heading_integral, speed_integral, action):
+    """:meth:`Autopilot.__call__` of every (sim, slot): actions [δ, τ] into ``action`` (B, V, 2), in place.
+
+    ``gains`` holds k_p (heading), the integral zone (rad), k_p (speed), dt (s) and the course-over-ground speed
+    fraction; ``heading_kd`` (s), ``heading_ki``, ``speed_ki`` (1/s) and ``max_speed`` (m/s) are (B, V). The
+    integrators of the active slots advance; inactive slots get a zero action.
+    """
+    kp, zone, speed_kp, dt, cog_fraction = gains
+    for b in range(eta.shape[0]):
+        for j in range(eta.shape[1]):
+            if not active[b, j]:
+                action[b, j, 0] = action[b, j, 1] = 0.0
+                continue
+            psi, u, v, r = eta[b, j, 2], nu[b, j, 0], nu[b, j, 1], nu[b, j, 2]
+            measured = psi
+            if track_cog and math.hypot(u, v) > cog_fraction * max_speed[b, j]:
+                measured = wrap_angle(psi + math.atan2(v, u))
+            # Heading loop: δ = k_p e + k_i ∫ e dt - k_d r.
+            error = wrap_angle(course[b, j] - measured)
+            ki, kd = heading_ki[b, j], heading_kd[b, j]
+            raw = kp * error + ki * heading_integral[b, j] - kd * r
+            integral = _saturated_loop(error, raw, heading_integral[b, j], error * dt, 1.0 / max(ki, 1e-12),
+                                       abs(error) < zone)
+            heading_integral[b, j] = integral
+            action[b, j, 0] = min(max(kp * error + ki * integral - kd * r, -1.0), 1.0)
+            # Speed loop: τ = u_d / u_max + k_p ê_u + k_i ∫ ê_u dt.
+            top = max_speed[b, j]
+            target = min(max(speed[b, j], 0.0), top)
+            error = (target - u) / top
+            feed_forward = target / top
+            ki = speed_ki[b, j]
+            raw = feed_forward + speed_kp * error + ki * speed_integral[b, j]
+            integral = _saturated_loop(error, raw, speed_integral[b, j], error * dt, 1.0 / max(ki, 1e-12), True)
+            speed_integral[b, j] = integral
+            action[b, j, 1] = min(max(feed_forward + speed_kp * error + ki * integral, -1.0), 1.0)
 
 
 def settling_figures(classes=("otter", "usv16", "workboat", "ferry"), step_deg: float = 60.0,

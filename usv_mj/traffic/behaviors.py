@@ -43,10 +43,11 @@ import enum
 import numpy as np
 
 from usv_mj import rng
-from usv_mj.colregs import ColregsConfig, Encounter, EncounterTracker, cpa, true_bearing
+from usv_mj.colregs import ColregsConfig, Encounter, EncounterTracker, true_bearing
 from usv_mj.colregs.config import check_range
 from usv_mj.frames import wrap_pi
-from usv_mj.traffic.geometry import ground_velocity, intercept_course
+from usv_mj.traffic.behavior_kernels import erratic_walk, finish_commands, give_way_alteration
+from usv_mj.traffic.geometry import ground_velocity, intercept_kernel
 
 
 class Archetype(enum.IntEnum):
@@ -58,6 +59,9 @@ class Archetype(enum.IntEnum):
     ADVERSARIAL = 3
 
 
+# The codes as plain ints: numpy compares arrays with IntEnum members through a slow object path.
+_COMPLIANT, _AGGRESSIVE, _ERRATIC, _ADVERSARIAL = (int(a) for a in Archetype)
+_NONE = int(Encounter.NONE)
 #: Lower-case names indexed by code: ``ARCHETYPE_NAMES[2] == "erratic"``.
 ARCHETYPE_NAMES: tuple[str, ...] = tuple(a.name.lower() for a in Archetype)
 #: Encounter codes (own = traffic vessel) in which the traffic vessel must keep out of the way of the ego.
@@ -218,7 +222,7 @@ class TrafficBehavior:
         self.violating, self.speed_factor = np.zeros(shape, bool), np.ones(shape)
         self.episode = np.zeros(num_sims, np.int64)
         self._steps = np.zeros(num_sims, np.int64)
-        self._tracker = EncounterTracker(num_sims * num_vessels, 1, self.config.colregs)
+        self._tracker = EncounterTracker(num_sims, num_vessels, self.config.colregs)  # own: each slot, target: ego
         self.set_route(archetype=archetype, aggressiveness=aggressiveness, course=course, speed=speed)
 
     def set_route(self, ids=None, archetype=None, aggressiveness=None, course=None, speed=None,
@@ -263,131 +267,107 @@ class TrafficBehavior:
     def _forget_encounters(self, rows: np.ndarray) -> None:
         """Clear the encounters, alterations and violations of sims ``rows`` (new episode or new archetypes)."""
         self.encounter[rows], self.alteration[rows], self.violating[rows] = 0, 0.0, False
-        env_mask = np.zeros(self.shape, bool)
+        env_mask = np.zeros(self.shape[0], bool)
         env_mask[rows] = True
-        self._tracker.reset(env_mask.reshape(-1))
+        self._tracker.reset(env_mask)
 
     @property
     def range_to_ego(self) -> np.ndarray:
         """Range (m) of each vessel to the ego at the last :meth:`step`, (B, V) (inf for the ego slot)."""
-        return np.where(self.traffic_mask, self._tracker.range.reshape(self.shape), np.inf)
+        return np.where(self.traffic_mask, self._tracker.range, np.inf)
 
     def _counter(self) -> np.ndarray:
         return (self.episode.astype(np.uint64) << np.uint64(32)) + self._steps.astype(np.uint64)
 
-    def step(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, eta: np.ndarray, nu: np.ndarray, velocity: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
         """One control step: desired course (rad) and speed (m/s) of every vessel, each (B, V).
 
         Args:
             eta: Poses [north, east, ψ] of all vessels (m, m, rad), (B, V, 3), true or observed.
             nu: Body velocities [u, v, r] (FRD), (B, V, 3).
+            velocity: Their velocities over ground [v_north, v_east] (m/s), (B, V, 2), where already known (e.g.
+                ``World.ground_velocity()`` for the true state); by default :func:`ground_velocity` of eta and nu.
         """
-        eta, nu = np.asarray(eta, float), np.asarray(nu, float)
+        eta, nu = np.ascontiguousarray(eta, float), np.asarray(nu, float)
         if eta.shape != (*self.shape, 3) or nu.shape != (*self.shape, 3):
             raise ValueError(f"TrafficBehavior.step: eta and nu must have shape {(*self.shape, 3)}, got "
                              f"{eta.shape} and {nu.shape}")
-        position, psi, velocity = eta[..., :2], eta[..., 2], ground_velocity(eta, nu)
-        ego = self.ego_index
-        p_ego, v_ego = position[:, ego:ego + 1], velocity[:, ego:ego + 1]  # (B, 1, 2)
+        velocity = ground_velocity(eta, nu) if velocity is None else np.ascontiguousarray(velocity, float)
+        if velocity.shape != (*self.shape, 2):
+            raise ValueError(f"TrafficBehavior.step: velocity must have shape {(*self.shape, 2)}, got "
+                             f"{velocity.shape}")
         archetype = np.where(self.traffic_mask, self.archetype, -1)  # the ego's entry is ignored
         course, speed = self.course.copy(), self.speed.copy()
-        if ((archetype == Archetype.COMPLIANT) | (archetype == Archetype.AGGRESSIVE)).any():
-            encounter = self._update_encounters(position, psi, velocity, p_ego, psi[:, ego:ego + 1], v_ego)
-            course, speed = self._compliant(position, p_ego, v_ego, encounter)
-        erratic = archetype == Archetype.ERRATIC
+        if ((archetype == _COMPLIANT) | (archetype == _AGGRESSIVE)).any():
+            encounter = self._update_encounters(eta, velocity)
+            course, speed = self._compliant(eta, velocity, encounter)
+        erratic = archetype == _ERRATIC
         if erratic.any():
-            erratic_course, erratic_speed = self._erratic()
-            course, speed = np.where(erratic, erratic_course, course), np.where(erratic, erratic_speed, speed)
-        adversarial = archetype == Archetype.ADVERSARIAL
-        if adversarial.any():
+            self._erratic(erratic, course, speed)
+        adversarial = archetype == _ADVERSARIAL
+        if adversarial.any():  # intercept_course, computed for the adversarial slots only
             pursuit = self.max_speed if self.config.adversarial_speed == "max" else self.speed
-            intercept = intercept_course(position, pursuit, p_ego, v_ego, self.config.adversarial_max_lead_s)
-            course, speed = np.where(adversarial, intercept, course), np.where(adversarial, pursuit, speed)
+            ego = self.ego_index
+            intercept_kernel(eta, pursuit, np.ascontiguousarray(eta[:, ego, :2]),
+                             np.ascontiguousarray(velocity[:, ego]), float(self.config.adversarial_max_lead_s),
+                             adversarial, course)
+            np.copyto(speed, pursuit, where=adversarial)
         self._steps += 1
-        course = np.where(self.traffic_mask, course, psi)
-        speed = np.where(self.traffic_mask, np.minimum(speed, self.max_speed), nu[..., 0])
-        return wrap_pi(course), speed
+        finish_commands(self.traffic_mask, eta, np.ascontiguousarray(nu), self.max_speed, course, speed)
+        return course, speed
 
-    def _update_encounters(self, position, psi, velocity, p_ego, psi_ego, v_ego) -> np.ndarray:
+    def _update_encounters(self, eta, velocity) -> np.ndarray:
         """Advance the trackers (own = each vessel, target = the ego) and the aggressive draws; the new codes."""
-        n = self.shape[0] * self.shape[1]
-        previous = self.encounter
-        state = self._tracker.update(
-            position.reshape(n, 2), psi.reshape(n), velocity.reshape(n, 2),
-            np.broadcast_to(p_ego, position.shape).reshape(n, 1, 2),
-            np.broadcast_to(psi_ego, psi.shape).reshape(n, 1),
-            np.broadcast_to(v_ego, velocity.shape).reshape(n, 1, 2),
-            valid=self.traffic_mask.reshape(n, 1))
-        encounter = state.reshape(self.shape)
+        ego, previous = self.ego_index, self.encounter
+        target = slice(ego, ego + 1)  # (B, 1, ...): the ego, against every slot
+        encounter = self._tracker.update(eta[..., :2], eta[..., 2], velocity, eta[:, target, :2], eta[:, target, 2],
+                                         velocity[:, target], valid=self.traffic_mask)
         give_way = _is_any(encounter, GIVE_WAY)
-        started = give_way & (previous == Encounter.NONE)
-        if (started & (self.archetype == Archetype.AGGRESSIVE)).any():
+        started = give_way & (previous == _NONE)
+        aggressive = self.archetype == _AGGRESSIVE
+        if (started & aggressive).any():
             draw = rng.uniform(self._aggressive_key, self.sim_ids, self._counter(), (self.shape[1],))
-            self.violating = np.where(started, (self.archetype == Archetype.AGGRESSIVE)
-                                      & (draw < self.aggressiveness), self.violating)
+            self.violating = np.where(started, aggressive & (draw < self.aggressiveness), self.violating)
         self.violating &= give_way
         self.encounter = encounter
         return encounter
 
-    def _compliant(self, position, p_ego, v_ego, encounter) -> tuple[np.ndarray, np.ndarray]:
-        """Course and speed of the compliant (and aggressive) archetypes (module docstring)."""
+    def _compliant(self, eta, velocity, encounter) -> tuple[np.ndarray, np.ndarray]:
+        """Course and speed of the compliant (and aggressive) archetypes (module docstring).
+
+        A give-way vessel alters to starboard by the smallest candidate of ``config.alterations`` whose
+        constant-velocity CPA passes the ego as the rules require, never less than before
+        (:func:`~usv_mj.traffic.behavior_kernels.give_way_alteration`).
+        """
         config = self.config
         give_way = _is_any(encounter, GIVE_WAY) & ~self.violating
-        alteration = np.zeros(self.shape)
-        if give_way.any():  # only the give-way vessels: a handful of the B x V slots
-            sim, slot = np.nonzero(give_way)
-            needed = self._needed_alteration(position[sim, slot], p_ego[sim, 0], v_ego[sim, 0], encounter[sim, slot],
-                                             self.course[sim, slot], self.speed[sim, slot])
-            alteration[sim, slot] = np.maximum(self.alteration[sim, slot], needed)
+        alteration = np.empty(self.shape)
+        give_way_alteration(eta, velocity, self.ego_index, encounter, self.course, self.speed, give_way,
+                            self.alteration, self._alterations(), float(config.passing_distance_m), alteration)
         if config.stand_on_action_range_m > 0.0:
             tracker = self._tracker
-            late = (_is_any(encounter, STAND_ON) & (tracker.range.reshape(self.shape) < config.stand_on_action_range_m)
-                    & (tracker.dcpa.reshape(self.shape) < config.passing_distance_m)
-                    & (tracker.tcpa.reshape(self.shape) > 0.0))
+            late = (_is_any(encounter, STAND_ON) & (tracker.range < config.stand_on_action_range_m)
+                    & (tracker.dcpa < config.passing_distance_m) & (tracker.tcpa > 0.0))
             held = _is_any(encounter, STAND_ON) & (self.alteration > 0.0)  # Rule 17(b) action, once taken
             alteration = np.where(late | held, np.deg2rad(config.max_alteration_deg), alteration)
         self.alteration = alteration
         course = self.course + alteration
         if config.violation == "toward":
-            course = np.where(self.violating, true_bearing(position, p_ego), course)
+            ego = self.ego_index
+            course = np.where(self.violating, true_bearing(eta[..., :2], eta[:, ego:ego + 1, :2]), course)
         return course, self.speed.copy()
 
-    def _needed_alteration(self, position, p_ego, v_ego, encounter, course, speed) -> np.ndarray:
-        """Smallest candidate starboard alteration that passes the ego as the rules require, (n,) rad.
+    def _alterations(self) -> np.ndarray:
+        """``config.alterations`` (rad), computed once per config."""
+        if getattr(self, "_alterations_of", None) is not self.config:
+            self._alterations_of, self._alteration_candidates = self.config, self.config.alterations
+        return self._alteration_candidates
 
-        Arguments are the n give-way vessels' positions (n, 2), the ego's position and velocity (n, 2), the
-        encounter codes, route courses and speeds (n,).
-
-        For each candidate course χ = route course + a, at route speed and with the ego's velocity held, the
-        CPA must be at least ``passing_distance_m`` away (or already past), with the ego to port at the CPA in a
-        head-on (port-to-port, Rule 14) and the vessel astern of the ego in a crossing (Rule 15). Where no
-        candidate passes, the largest is taken.
-        """
-        candidates = self.config.alterations  # (K,)
-        chi = course[..., None] + candidates  # (n, K)
-        heading = np.stack([np.cos(chi), np.sin(chi)], axis=-1)
-        v_own = speed[..., None, None] * heading  # (n, K, 2)
-        p_own, p_tgt, v_tgt = position[:, None], p_ego[:, None], v_ego[:, None]
-        tcpa, dcpa = cpa(p_own, v_own, p_tgt, v_tgt)
-        ahead = (tcpa > 0.0) & np.isfinite(tcpa)
-        r_cpa = (p_tgt - p_own) + (v_tgt - v_own) * np.where(ahead, tcpa, 0.0)[..., None]  # own -> ego at CPA
-        ego_to_port = heading[..., 0] * r_cpa[..., 1] - heading[..., 1] * r_cpa[..., 0] < 0.0
-        astern_of_ego = np.einsum("...i,...i->...", r_cpa, np.broadcast_to(v_tgt, r_cpa.shape)) >= 0.0
-        code = encounter[..., None]
-        side = np.where(code == Encounter.HEAD_ON, ego_to_port,
-                        np.where(code == Encounter.CROSSING_GIVE_WAY, astern_of_ego, True))
-        ok = ~ahead | ((dcpa >= self.config.passing_distance_m) & side)
-        first = np.where(ok.any(axis=-1), np.argmax(ok, axis=-1), len(candidates) - 1)
-        return candidates[first]
-
-    def _erratic(self) -> tuple[np.ndarray, np.ndarray]:
-        """Advance the erratic random walk one step; course and speed of the erratic archetype."""
+    def _erratic(self, erratic: np.ndarray, course: np.ndarray, speed: np.ndarray) -> None:
+        """Advance the erratic random walk one step; write the erratic slots' course and speed (B, V) in place."""
         config = self.config
         draw = rng.uniform(self._erratic_key, self.sim_ids, self._counter(), (self.shape[1], 4))
-        event = draw[..., 0] < -np.expm1(-self.control_dt / config.erratic_mean_interval_s)
-        low, high = np.deg2rad(config.erratic_course_change_deg)
-        change = np.where(draw[..., 1] < 0.5, -1.0, 1.0) * (low + (high - low) * draw[..., 2])
-        factor = 1.0 + config.erratic_speed_change * (2.0 * draw[..., 3] - 1.0)
-        self.course_offset = np.where(event, wrap_pi(self.course_offset + change), self.course_offset)
-        self.speed_factor = np.where(event, factor, self.speed_factor)
-        return self.course + self.course_offset, np.minimum(self.speed * self.speed_factor, self.max_speed)
+        erratic_walk(draw, float(-np.expm1(-self.control_dt / config.erratic_mean_interval_s)),
+                     *np.deg2rad(config.erratic_course_change_deg), float(config.erratic_speed_change), self.course,
+                     self.speed, self.max_speed, self.course_offset, self.speed_factor, erratic, course, speed)

@@ -58,14 +58,17 @@ class TrafficController:
         """Which slots the controller drives (all but the ego), (B, V) bool."""
         return self.behavior.traffic_mask
 
-    def __call__(self, eta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, eta: np.ndarray, nu: np.ndarray, velocity: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """One control step: actions (B, V, 2), zero in the ego slot, and the traffic mask (B, V).
 
         Args:
             eta: Poses [north, east, ψ] of all vessels (m, m, rad), (B, V, 3), true or observed.
             nu: Body velocities [u, v, r] (FRD), (B, V, 3).
+            velocity: Velocities over ground (m/s), (B, V, 2), where already known (see
+                :meth:`TrafficBehavior.step`); by default from eta and nu.
         """
-        course, speed = self.behavior.step(eta, nu)
+        course, speed = self.behavior.step(eta, nu, velocity)
         mask = self.traffic_mask
         return self.autopilot(eta, nu, course, speed, active=mask), mask.copy()
 

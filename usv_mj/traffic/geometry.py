@@ -6,14 +6,39 @@ rad clockwise from north; every function broadcasts over leading batch axes.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from usv_mj.jit import njit
+
+
+@njit
+def wrap_angle(angle: float) -> float:
+    """:func:`usv_mj.frames.wrap_pi` of one angle (rad) in compiled code: to [-pi, pi)."""
+    shifted = angle + math.pi
+    if not 0.0 <= shifted < 2.0 * math.pi:  # in range, the remainder is the value itself: skip its cost
+        shifted %= 2.0 * math.pi
+    return shifted - math.pi
 
 
 def ground_velocity(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Velocity over ground [v_north, v_east] (m/s) from eta (..., 3) and body nu (..., 3) (eta_dot = R(ψ) nu)."""
-    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
-    u, v = nu[..., 0], nu[..., 1]
-    return np.stack([c * u - s * v, s * u + c * v], axis=-1)
+    eta, nu = np.asarray(eta, float), np.asarray(nu, float)
+    shape = np.broadcast_shapes(eta.shape[:-1], nu.shape[:-1])
+    eta, nu = (a if a.shape[:-1] == shape else np.broadcast_to(a, (*shape, a.shape[-1])) for a in (eta, nu))
+    velocity = np.empty((*shape, 2))
+    _ground_velocity(eta.reshape(-1, eta.shape[-1]), nu.reshape(-1, nu.shape[-1]), velocity.reshape(-1, 2))
+    return velocity
+
+
+@njit
+def _ground_velocity(eta, nu, velocity):
+    """R(ψ) [u, v] of n poses (n, 3) and body velocities (n, 3) into ``velocity`` (n, 2)."""
+    for i in range(eta.shape[0]):
+        c, s = math.cos(eta[i, 2]), math.sin(eta[i, 2])
+        velocity[i, 0] = c * nu[i, 0] - s * nu[i, 1]
+        velocity[i, 1] = s * nu[i, 0] + c * nu[i, 1]
 
 
 def intercept_course(p_own: np.ndarray, speed: np.ndarray, p_tgt: np.ndarray, v_tgt: np.ndarray,
@@ -31,21 +56,51 @@ def intercept_course(p_own: np.ndarray, speed: np.ndarray, p_tgt: np.ndarray, v_
         v_tgt: Target velocities over ground (m/s), (..., 2).
         max_lead_s: Longest prediction horizon (s).
     """
-    r = np.asarray(p_tgt, float) - np.asarray(p_own, float)
-    v = np.asarray(v_tgt, float)
-    speed = np.maximum(np.asarray(speed, float), 1e-6)
-    a = np.einsum("...i,...i->...", v, v) - speed**2
-    b = 2.0 * np.einsum("...i,...i->...", r, v)
-    c = np.einsum("...i,...i->...", r, r)
+    p_own, p_tgt, v_tgt = (np.asarray(a, float) for a in (p_own, p_tgt, v_tgt))
+    speed = np.asarray(speed, float)
+    shape = np.broadcast_shapes(p_own.shape[:-1], speed.shape, p_tgt.shape[:-1], v_tgt.shape[:-1])
+    n = math.prod(shape)
+    p_own, p_tgt, v_tgt = (np.ascontiguousarray(np.broadcast_to(a, (*shape, 2))).reshape(n, 2)
+                           for a in (p_own, p_tgt, v_tgt))
+    course = np.empty((n, 1))
+    intercept_kernel(p_own[:, None], np.ascontiguousarray(np.broadcast_to(speed, shape)).reshape(n, 1), p_tgt, v_tgt,
+                     float(max_lead_s), np.ones((n, 1), bool), course)
+    return course.reshape(shape)
+
+
+@njit
+def intercept_kernel(p_own, speed, p_tgt, v_tgt, max_lead_s, mask, course):
+    """:func:`intercept_course` of own vessels (B, V) against one target per row, where ``mask`` (B, V) holds.
+
+    ``p_own`` is (B, V, 2 or more) (m; e.g. the poses eta), ``speed`` (B, V) (m/s), ``p_tgt`` and ``v_tgt``
+    (B, 2) (m, m/s); the courses (rad) go into ``course`` (B, V), whose other entries are left as they are.
+    """
+    for b in range(mask.shape[0]):
+        for j in range(mask.shape[1]):
+            if mask[b, j]:
+                course[b, j] = _intercept(p_tgt[b, 0] - p_own[b, j, 0], p_tgt[b, 1] - p_own[b, j, 1], v_tgt[b, 0],
+                                          v_tgt[b, 1], max(speed[b, j], 1e-6), max_lead_s)
+
+
+@njit
+def _intercept(r_n, r_e, v_n, v_e, u, max_lead_s):
+    """Intercept course (rad) for the relative position r (m), target velocity v (m/s) and own speed u (m/s)."""
+    a = (v_n * v_n + v_e * v_e) - u * u
+    b = 2.0 * (r_n * v_n + r_e * v_e)
+    c = r_n * r_n + r_e * r_e
     disc = b * b - 4.0 * a * c
-    root = np.sqrt(np.maximum(disc, 0.0))
-    quadratic = np.abs(a) > 1e-9
-    safe_a = np.where(quadratic, a, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        roots = np.stack([(-b - root) / (2.0 * safe_a), (-b + root) / (2.0 * safe_a),
-                          np.where(b < 0.0, -c / np.where(b < 0.0, b, -1.0), np.inf)], axis=-1)
-    valid = np.stack([quadratic & (disc >= 0.0)] * 2 + [~quadratic], axis=-1) & (roots > 0.0)
-    t = np.min(np.where(valid, roots, np.inf), axis=-1)
-    t = np.where(np.isfinite(t), t, np.sqrt(c) / speed)
-    aim = r + v * np.minimum(t, max_lead_s)[..., None]
-    return np.arctan2(aim[..., 1], aim[..., 0])
+    t = math.inf
+    if abs(a) > 1e-9:  # quadratic: the smaller positive root
+        if disc >= 0.0:
+            root = math.sqrt(disc)
+            for candidate in ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a)):
+                if candidate > 0.0:
+                    t = min(t, candidate)
+    elif b < 0.0:  # |v_tgt| = u: linear
+        linear = -c / b
+        if linear > 0.0:
+            t = linear
+    if not math.isfinite(t):  # no intercept: lead pursuit
+        t = math.sqrt(c) / u
+    lead = min(t, max_lead_s)
+    return math.atan2(r_e + v_e * lead, r_n + v_n * lead)

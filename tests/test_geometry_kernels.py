@@ -1,0 +1,226 @@
+"""The compiled geometry kernels against their numpy oracles (tests/reference_geometry.py) on random scenes.
+
+Exact equality where the arithmetic is the same operation for operation; ``rtol=1e-12`` where it is not: the
+kernels take ``sqrt(x*x + y*y)`` where numpy took ``hypot`` (CPA distances), and compare squared distances where
+numpy compared distances (a nearest boundary point on a near tie between two edges may come from the other
+edge, within rounding). Every kernel also gives sim ``k`` of a batch bit for bit what a one-sim call gives.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+import reference_geometry as ref
+
+from usv_mj.colregs import cpa
+from usv_mj.colregs.geometry import cpa_pair
+from usv_mj.tasks.geometry import (
+    bounding_circles,
+    circle_clearance,
+    pad_polygons,
+    point_polygon,
+    polygon_clearance,
+    polygon_distance,
+)
+from usv_mj.tasks.perception import nearest_obstacles
+from usv_mj.trg import TRGConfig, build_trg
+
+CLOSE = dict(rtol=1e-12, atol=0.0)
+
+
+def assert_same(new, old, close=()):
+    """Same shapes, dtypes and values of two output tuples; the ``close`` fields to rtol 1e-12 only."""
+    assert len(new) == len(old)
+    for i, (a, b) in enumerate(zip(new, old)):
+        a, b = np.asarray(a), np.asarray(b)
+        assert a.shape == b.shape and a.dtype == b.dtype, (i, a.shape, b.shape, a.dtype, b.dtype)
+        if i in close:
+            np.testing.assert_allclose(a, b, **CLOSE, err_msg=f"output {i}")
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=f"output {i}")
+
+
+def assert_batch_independent(fn, args, **kwargs):
+    """``fn`` on the whole batch, sliced at sim k, equals ``fn`` on sim k alone (bit for bit)."""
+    whole = fn(*args, **kwargs)
+    for k in (0, len(args[0]) // 2, len(args[0]) - 1):
+        for x, y in zip(whole, fn(*(a[k:k + 1] for a in args), **kwargs)):
+            np.testing.assert_array_equal(x[k:k + 1], y)
+
+
+def random_polygons(rng, batch, slots, max_vertices, spread=300.0):
+    """Star-shaped polygons (3..max_vertices vertices, some slots empty) padded as the scene pads them."""
+    sets = []
+    for _ in range(batch):
+        polygons = []
+        for _ in range(rng.integers(0, slots + 1)):
+            k = rng.integers(3, max_vertices + 1)
+            angle = np.sort(rng.uniform(0, 2 * np.pi, k))
+            r = rng.uniform(20.0, 80.0, k)
+            centre = rng.uniform(-spread, spread, 2)
+            polygons.append(centre + np.stack([r * np.cos(angle), r * np.sin(angle)], -1))
+        sets.append(polygons)
+    return pad_polygons(sets, slots, max_vertices)
+
+
+# --- CPA -------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("shapes", [((2,), (2,)), ((5, 1, 2), (5, 7, 2)), ((3, 2), (1, 2)), ((4, 6, 2), (4, 6, 2))])
+def test_cpa_matches_reference_over_broadcast_shapes(shapes):
+    rng = np.random.default_rng(0)
+    own, tgt = shapes
+    p_own, v_own = rng.uniform(-500, 500, own), rng.normal(0, 4, own)
+    p_tgt, v_tgt = rng.uniform(-500, 500, tgt), rng.normal(0, 4, tgt)
+    tcpa, dcpa = cpa(p_own, v_own, p_tgt, v_tgt)
+    r_tcpa, r_dcpa = ref.cpa(p_own, v_own, p_tgt, v_tgt)
+    assert np.shape(tcpa) == np.shape(r_tcpa) and np.shape(dcpa) == np.shape(r_dcpa)
+    np.testing.assert_array_equal(tcpa, r_tcpa)  # the same operations
+    np.testing.assert_allclose(dcpa, r_dcpa, **CLOSE)  # sqrt(x*x + y*y) instead of hypot
+
+
+def test_cpa_zero_relative_speed_and_scalar_helper():
+    p_own, p_tgt = np.array([[0.0, 0.0], [10.0, 0.0]]), np.array([[300.0, 400.0], [10.0, 0.0]])
+    v = np.array([[3.0, 1.0], [0.0, 0.0]])
+    tcpa, dcpa = cpa(p_own, v, p_tgt, v + np.array([[0.0, 1e-7], [0.0, 0.0]]))  # |v| < eps; coincident
+    np.testing.assert_array_equal(tcpa, [np.inf, np.inf])
+    np.testing.assert_allclose(dcpa, [500.0, 0.0], **CLOSE)
+    assert cpa_pair(300.0, 0.0, -10.0, 0.0, 1e-6) == (30.0, 0.0)
+    t, d = cpa_pair(3.0, 4.0, 0.0, 0.0, 1e-6)
+    assert t == np.inf and d == 5.0
+
+
+# --- Polygons --------------------------------------------------------------------------------------------
+
+def test_point_polygon_inside_outside_and_padding():
+    square = np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0], [10.0, 0.0], [10.0, 0.0]])
+    assert point_polygon(5.0, 5.0, square, 4) == (-5.0, 0.0, 5.0)  # inside: negative, the first nearest edge
+    assert point_polygon(5.0, 13.0, square, 4) == (3.0, 5.0, 10.0)
+    assert point_polygon(-3.0, -4.0, square, 4) == (5.0, 0.0, 0.0)  # nearest to a vertex
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_polygon_distance_matches_reference(seed):
+    rng = np.random.default_rng(seed)
+    vertices, counts = random_polygons(rng, 16, 4, 9)
+    points = rng.uniform(-350, 350, (16, 6, 2))
+    points[:, 0] = vertices[:, 0, 0]  # on a vertex (or the origin, for an empty slot)
+    points[:, 1] = vertices[:, 0].mean(axis=1)  # near the centre: often inside (negative distance)
+    for candidate in (None, rng.random(counts.shape) < 0.6):
+        new, old = polygon_distance(points, vertices, counts, candidate), ref.polygon_distance(points, vertices, counts,
+                                                                                              candidate)
+        assert_same(new, old, close=(1,))
+        assert (new[0] < 0).any() and np.isinf(new[0]).any()
+    assert_batch_independent(polygon_distance, (points, vertices, counts))
+
+
+def test_polygon_distance_empty_and_no_polygons():
+    points = np.zeros((3, 2, 2))
+    new = polygon_distance(points, np.zeros((3, 2, 4, 2)), np.zeros((3, 2), np.int64))
+    assert_same(new, ref.polygon_distance(points, np.zeros((3, 2, 4, 2)), np.zeros((3, 2), np.int64)))
+    assert_same(polygon_distance(points, np.zeros((3, 0, 4, 2)), np.zeros((3, 0), np.int64)),
+                ref.polygon_distance(points, np.zeros((3, 0, 4, 2)), np.zeros((3, 0), np.int64)))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_polygon_clearance_matches_reference(seed):
+    rng = np.random.default_rng(seed)
+    b = 32
+    vertices, counts = random_polygons(rng, b, 5, 12)
+    bounds = bounding_circles(vertices, counts)
+    position, heading = rng.uniform(-300, 300, (b, 2)), rng.uniform(-np.pi, np.pi, b)
+    position[:4] = vertices[:4, 0, 0] + 1.0  # hull corners inside a polygon: negative clearance
+    length, beam = rng.uniform(3, 40, b), rng.uniform(1, 10, b)
+    for kwargs in ({}, dict(bounds=bounds, reach=0.0), dict(bounds=bounds, reach=100.0)):
+        new = polygon_clearance(position, heading, length, beam, vertices, counts, **kwargs)
+        assert_same(new, ref.polygon_clearance(position, heading, length, beam, vertices, counts, **kwargs),
+                    close=(1,))
+        assert (new[0] < 0).any() and np.isinf(new[0]).any()
+    args = (position, heading, length, beam, vertices, counts)
+    assert_batch_independent(polygon_clearance, args, reach=50.0)
+    empty = polygon_clearance(position, heading, length, beam, vertices[:, :0], counts[:, :0])
+    assert_same(empty, ref.polygon_clearance(position, heading, length, beam, vertices[:, :0], counts[:, :0]))
+
+
+def test_circle_clearance_matches_reference():
+    rng = np.random.default_rng(3)
+    b, c = 40, 7
+    position, heading = rng.uniform(-100, 100, (b, 2)), rng.uniform(-np.pi, np.pi, b)
+    length, beam = rng.uniform(3, 40, b), rng.uniform(1, 10, b)
+    circles = np.concatenate([rng.uniform(-100, 100, (b, c, 2)), rng.uniform(1, 40, (b, c, 1))], -1)
+    valid = rng.random((b, c)) < 0.7
+    circles[~valid] = np.nan  # garbage in empty slots
+    args = (position, heading, length, beam, circles, valid)
+    new = circle_clearance(*args)
+    np.testing.assert_array_equal(new, ref.circle_clearance(*args))
+    assert (new < 0).any() and np.isinf(new).any()
+    assert_batch_independent(lambda *a: (circle_clearance(*a),), args)
+    assert circle_clearance(position, heading, length, beam, circles[:, :0], valid[:, :0]).shape == (b, 0)
+
+
+# --- Nearest obstacles -----------------------------------------------------------------------------------
+
+def random_scene(rng, b, circles, polygons):
+    vertices, counts = random_polygons(rng, b, polygons, 8, spread=400.0)
+    centre, radius = bounding_circles(vertices, counts)
+    disc = np.concatenate([rng.uniform(-400, 400, (b, circles, 2)), rng.uniform(1, 30, (b, circles, 1))], -1)
+    if circles > 1:
+        disc[:, 1] = disc[:, 0]  # duplicate circles: equal gaps, kept in index order (stable sort)
+    return types.SimpleNamespace(circles=disc, circle_valid=rng.random((b, circles)) < 0.7, polygons=vertices,
+                                 polygon_counts=counts, polygon_centre=centre, polygon_radius=radius)
+
+
+@pytest.mark.parametrize("circles, polygons, slots", [(12, 4, 6), (3, 2, 10), (5, 0, 4), (0, 3, 2), (4, 2, 0)])
+def test_nearest_obstacles_matches_reference(circles, polygons, slots):
+    rng = np.random.default_rng(circles * 10 + polygons)
+    scene, position = random_scene(rng, 24, circles, polygons), rng.uniform(-400, 400, (24, 2))
+    for max_range in (150.0, 1e4):
+        new = nearest_obstacles(position, scene, slots, max_range)
+        assert_same(new, ref.nearest_obstacles(position, scene, slots, max_range), close=(0,))  # boundary points
+    whole = nearest_obstacles(position, scene, slots, 300.0)
+    for k in (0, 11, 23):
+        one = types.SimpleNamespace(**{name: value[k:k + 1] for name, value in vars(scene).items()})
+        for x, y in zip(whole, nearest_obstacles(position[k:k + 1], one, slots, 300.0)):
+            np.testing.assert_array_equal(x[k:k + 1], y)
+
+
+# --- TRG -------------------------------------------------------------------------------------------------
+
+def random_trg_inputs(rng, b, v, s):
+    vessel_valid, obstacle_valid = rng.random((b, v)) < 0.75, rng.random((b, s)) < 0.7
+    args = [rng.uniform(-150, 150, (b, 2)), rng.uniform(-np.pi, np.pi, b), rng.normal(0, 3, (b, 2)),
+            rng.uniform(-150, 150, (b, v, 2)), rng.uniform(-np.pi, np.pi, (b, v)), rng.normal(0, 3, (b, v, 2)),
+            vessel_valid, rng.uniform(-150, 150, (b, s, 2)), rng.uniform(1, 30, (b, s)), obstacle_valid]
+    if v:
+        args[5][:, 0] = args[2]  # the same velocity as the ego: tcpa = inf, dcpa = range
+        args[3][~vessel_valid] = np.nan  # empty slots may hold garbage
+        args[5][~vessel_valid] = np.nan
+    if s:
+        args[7][~obstacle_valid], args[8][~obstacle_valid] = np.nan, np.nan
+    return args
+
+
+@pytest.mark.parametrize("v, s", [(6, 5), (0, 4), (5, 0), (0, 0)])
+@pytest.mark.parametrize("latched", [True, False])
+@pytest.mark.parametrize("config", [TRGConfig(), TRGConfig(traffic_obstacle_edges=False, perception_radius_m=80.0)])
+def test_build_trg_matches_reference(v, s, latched, config):
+    rng = np.random.default_rng(v * 10 + s)
+    args = random_trg_inputs(rng, 20, v, s)
+    encounter = rng.integers(0, 6, (20, v)).astype(np.int8) if latched else None
+    new = build_trg(*args, encounter=encounter, config=config)
+    old = ref.build_trg(*args, encounter=encounter, config=config)
+    assert_same(tuple(new), tuple(old), close=(6,))  # dcpa: sqrt instead of hypot
+    assert np.isinf(new.tcpa).any() and new.adjacency.any()
+
+
+def test_build_trg_batch_independent():
+    rng = np.random.default_rng(7)
+    args = random_trg_inputs(rng, 9, 5, 4)
+    encounter = rng.integers(0, 6, (9, 5)).astype(np.int8)
+    full = build_trg(*args, encounter=encounter)
+    for k in (0, 4, 8):
+        one = build_trg(*(a[k:k + 1] for a in args), encounter=encounter[k:k + 1])
+        for name in ("adjacency", "edge_kinds", "encounter", "valid", "tcpa", "dcpa"):
+            np.testing.assert_array_equal(getattr(full, name)[k:k + 1], getattr(one, name), err_msg=name)
+        np.testing.assert_array_equal(full.kind, one.kind)
