@@ -25,19 +25,15 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 
-from usv_mj.jit import njit
+from usv_mj.jit import njit, njit_inline
 from usv_mj.vessels.params import VesselParams
 
 RHO_CROSSFLOW = 1026.0  # kg/m^3, Fossen's crossFlowDrag
 CROSSFLOW_STRIPS = 20  # Fossen's crossFlowDrag: n = 20 strips, 21 stations from -L/2 to L/2
 STATION_FRACTIONS = np.linspace(-0.5, 0.5, CROSSFLOW_STRIPS + 1)  # x_i / L
 
-#: The scalar helpers of the kernels: njit's options, and inlined into the kernels (numba IR), since an
-#: LLVM-level call per vessel would cost more than the helper's own work.
-_inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 # Hoerner's 2-D cross-flow drag coefficient C_D against B / 2T (Fossen's Hoerner.m, digitised from
 # Hoerner 1965 as given by Leite et al. 1998).
@@ -214,7 +210,7 @@ def coriolis_added_mass(nu_r: np.ndarray, hull: HullArrays) -> np.ndarray:
     return matrix
 
 
-@_inline_njit
+@njit_inline
 def _strip_sum(v_r, r, length, strip_gain):
     """Y_h and N_h of one vessel: the 21-station sums of :func:`crossflow_components` (the stations x_i are
     those of ``HullArrays.stations``, recomputed here rather than read from memory)."""
@@ -229,7 +225,7 @@ def _strip_sum(v_r, r, length, strip_gain):
     return y_h, n_h
 
 
-@_inline_njit
+@njit_inline
 def _propulsion(n_port, n_starboard, k_forward, k_reverse, prop_offset):
     """X and N of one vessel (see :func:`propulsion_components`)."""
     t_port = (k_forward if n_port > 0.0 else k_reverse) * n_port * abs(n_port)
@@ -237,7 +233,7 @@ def _propulsion(n_port, n_starboard, k_forward, k_reverse, prop_offset):
     return t_port + t_starboard, prop_offset * (t_port - t_starboard)
 
 
-@_inline_njit
+@njit_inline
 def _nu_dot(i, u, v, r, u_c, v_c, f_x, f_y, f_n, hull):
     """nu_dot of vessel i under the generalized force [f_x, f_y, f_n] (module docstring); ``hull`` holds
     the (n,) arrays of :func:`_hull_columns` (mass_matrix_inv (n, 3, 3))."""

@@ -16,6 +16,12 @@ Conventions of every kernel:
 * Each kernel has an independent numpy reference in ``tests/`` that it is checked against.
 
 Set ``NUMBA_DISABLE_JIT=1`` to run the kernels as plain Python (slow, but steppable in a debugger).
+
+Cache trap (numba 0.68): a cached kernel is reused while *its own* source file is unchanged. A kernel that calls
+a compiled helper from another module (``trg`` calls ``colregs.geometry.cpa_pair``, ``tasks.perception`` calls
+``tasks.geometry.point_polygon``) keeps the old helper after an edit of that module: after editing a helper,
+delete the ``__pycache__`` folders (``find usv_mj -name __pycache__ -exec rm -r {} +``) or touch the callers.
+A fresh clone compiles everything once, on first use (about 10 s in all).
 """
 
 from __future__ import annotations
@@ -24,3 +30,7 @@ import numba
 
 #: Decorator of every compiled kernel (see the module docstring for the conventions).
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+#: Decorator of small scalar helpers that kernels call per element: the same options, and inlined into the
+#: caller (numba IR), since an LLVM-level call per vessel would cost more than the helper's own work.
+njit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")

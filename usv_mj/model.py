@@ -106,8 +106,8 @@ def build_spec(vessels: Sequence[VesselParams], physics: PhysicsConfig | None = 
     spec.option.timestep = physics.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.gravity = [0.0, 0.0, 0.0]  # planar model: no dof feels gravity
-    if not physics.contacts:
-        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    if not physics.contacts:  # vessels have no joint limits or equalities: without contacts, no constraint at all
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
     world = spec.worldbody
     world.add_geom(name="sea", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], rgba=[0.05, 0.25, 0.45, 1],

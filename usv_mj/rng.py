@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import zlib
 
-import numba
 import numpy as np
 
-from usv_mj.jit import njit
+from usv_mj.jit import njit, njit_inline
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -38,7 +37,7 @@ def _splitmix64(x: np.ndarray) -> np.ndarray:
         return z ^ (z >> np.uint64(31))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")  # njit's options, inlined in the kernels
+@njit_inline
 def _mix(x):
     """SplitMix64 of one uint64 (the same arithmetic as :func:`_splitmix64`)."""
     z = x + _GOLDEN

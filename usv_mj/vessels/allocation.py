@@ -33,9 +33,10 @@ def action_to_shaft_speeds(action: np.ndarray, k_forward, k_reverse, n_min, n_ma
     if not np.isfinite(action).all():
         raise ValueError("action contains NaN or inf; expected [delta, tau] in [-1, 1]")
     action = np.clip(action, -1.0, 1.0)
-    delta, tau = action[..., 0], action[..., 1]
-    fraction = np.clip(np.stack([tau + delta, tau - delta], axis=-1), -1.0, 1.0)
-    n_max = np.asarray(n_max)[..., None]
-    n_min = np.asarray(n_min)[..., None]
+    fraction = np.empty(action.shape)
+    np.add(action[..., 1], action[..., 0], out=fraction[..., 0])  # port:      tau + delta
+    np.subtract(action[..., 1], action[..., 0], out=fraction[..., 1])  # starboard: tau - delta
+    np.clip(fraction, -1.0, 1.0, out=fraction)
     # T = f k_f n_max^2 forward  ->  n = n_max sqrt(f);  reverse: n = n_min sqrt(|f|).
-    return np.where(fraction >= 0.0, n_max * np.sqrt(np.abs(fraction)), n_min * np.sqrt(np.abs(fraction)))
+    return np.sqrt(np.abs(fraction)) * np.where(fraction >= 0.0, np.asarray(n_max)[..., None],
+                                                np.asarray(n_min)[..., None])
