@@ -62,8 +62,8 @@ def test_evaluate_and_simulate_commands(tmp_path, capsys):
     assert main(["evaluate", "--suite", "edge_cases", "--controller", "straight", "--episodes", "2", "--num-envs", "2",
                  "--time-limit", "8", "--videos", "1", "--out", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert set(report) == {"episodes", "collision_rate", "min_distance_mean", "min_distance_min", "intervention_rate",
-                           "infeasible_count", "outcomes"}
+    assert set(report) == {"episodes", "collision_rate", "min_distance_mean", "min_distance_median", "min_distance_p05",
+                           "min_distance_min", "intervention_rate", "infeasible_count", "outcomes"}
     assert report["episodes"] == 2 and sum(report["outcomes"].values()) == 2
     assert len(list(out.glob("worst0_*.mp4"))) == 1 and (out / "episodes.jsonl").exists()
     out = tmp_path / "sim"

@@ -108,6 +108,44 @@ def test_infeasible_rows_take_the_slack_path():
     assert shield.counters["relaxed"] == 2
 
 
+def reference_relaxed(u_rl, G, b, lo, hi, rho):
+    """min ||u - u_rl||^2 + sum rho (s^2 / 2 + s), G u - s <= b, s >= 0, box: the relaxed QP over all rows."""
+    import cvxpy as cp
+
+    u, s = cp.Variable(2), cp.Variable(len(b))
+    cp.Problem(cp.Minimize(cp.sum_squares(u - u_rl) + rho * (cp.sum_squares(s) / 2 + cp.sum(s))),
+               [G @ u - s <= b, s >= 0, u >= lo, u <= hi]).solve(solver="CLARABEL", tol_gap_abs=1e-12,
+                                                                 tol_gap_rel=1e-12, tol_feas=1e-12)
+    return u.value
+
+
+def test_relaxed_constraint_generation_equals_the_full_relaxation():
+    # 25 rows of which a few contradict: slacks only on the working set, rows joining as the answer violates them,
+    # must give the optimum of the relaxed QP with a slack on every row; and the infeasibility report of the
+    # unrelaxed QP goes straight to it (no cold re-solve).
+    pytest.importorskip("cvxpy")
+    rng = np.random.default_rng(7)
+    shield = CBFShield(*BOX, ShieldConfig(slack_penalty=1e4))
+    for trial in range(5):
+        G, b, u_rl = random_qp(rng, 22)
+        ang = rng.uniform(0, 2 * np.pi)
+        d = np.array([np.cos(ang), np.sin(ang)])
+        G = np.vstack([G, d, -d, [0.0, 1.0]])  # d.u <= -0.3 and d.u >= 0.4 contradict
+        b = np.concatenate([b, [-0.3, -0.4, 0.9]])
+        u, rec = shield.filter(u_rl, G, b)
+        assert rec.status == "relaxed" and rec.n_working < len(b)
+        full, k = shield._solve_relaxed(u_rl, G, b, set(range(len(b))))  # slacks on every row, same solver
+        assert k == len(b)
+        np.testing.assert_allclose(u, full, atol=1e-9)
+        # Against CLARABEL: ProxSuite's relaxed answers are off by up to ~2e-4 (seen; its tolerances apply to the
+        # equilibrated problem, and the 1e4 slack weights scale it strongly): harmless for a command in [-1, 1].
+        np.testing.assert_allclose(u, reference_relaxed(u_rl, G, b, *BOX, 1e4), atol=1e-3)
+    # Each infeasible QP went straight from the warm attempt to the relaxation (no cold re-solve), on ProxSuite's
+    # infeasibility report or, as it mostly ends there, at its iteration cap.
+    c = shield.counters
+    assert c["relaxed"] == 5 and c["cold_resolve"] == 0 and c["infeasible_reported"] + c["max_iter_reached"] == 5
+
+
 def test_emergency_when_the_relaxed_qp_fails(monkeypatch):
     shield = CBFShield(*BOX)
     monkeypatch.setattr(shield, "_solve_relaxed", lambda *a: None)

@@ -96,18 +96,30 @@ def test_affine_prediction_over_0p1s_matches_the_simulation(lagged):
 
 
 # ------------------------------------------------------------------ closed loop in the World
+HOCBF = VesselShieldConfig(barrier="hocbf")
+TRAFFIC = {"vessel": (400.0, 0.0, np.pi), "crossing": (200.0, 100.0, -0.5 * np.pi), "astern": (-200.0, 0.0, 0.0)}
+
+
 def closed_loop(scene: str, steps: int, tau_traffic: float = 0.5, config: VesselShieldConfig | None = None):
-    """usv16 ego at full ahead towards a circle, a polygon (quay) or a usv16 head-on; min clearances (3,) and more."""
-    static = scene != "vessel"
+    """usv16 ego towards a circle, a polygon (quay) or a usv16 (head-on "vessel", "crossing" from starboard, or
+    "astern" overtaking an ego at rest that proposes to stay there); min clearances (3,), statuses and more.
+
+    The ego proposes full ahead (at rest: [0, 0]); env 0 is shielded on the true state, env 1 on the noisy, delayed
+    observation of the traffic, env 2 is not shielded.
+    """
+    static = scene in ("circle", "polygon")
     vessels = [get_vessel("usv16")] if static else [get_vessel("usv16"), get_vessel("usv16")]
     world = World(vessels, num_sims=3, seed=3)
     hull = ego_hull(world.hull)
     speed, radius = top_speed(hull)[0], 0.5 * hull.length[0]
     n_max = hull.n_max[0]
-    eta = np.array([[0.0, 0.0, 0.0]] + ([] if static else [[400.0, 0.0, np.pi]]))
-    nu = np.array([[speed, 0.0, 0.0]] + ([] if static else [[tau_traffic * speed, 0.0, 0.0]]))
+    ego_speed = 0.0 if scene == "astern" else speed
+    proposal = np.zeros(2) if scene == "astern" else FULL_AHEAD
+    eta = np.array([[0.0, 0.0, 0.0]] + ([] if static else [list(TRAFFIC[scene])]))
+    nu = np.array([[ego_speed, 0.0, 0.0]] + ([] if static else [[tau_traffic * speed, 0.0, 0.0]]))
+    ego_shaft = [n_max * (ego_speed > 0)] * 2
     world.reset(eta=np.broadcast_to(eta, (3, *eta.shape)), nu=np.broadcast_to(nu, (3, *nu.shape)),
-                shaft_speed=np.array([[[n_max, n_max]] + ([] if static else [[np.sqrt(tau_traffic) * n_max] * 2])] * 3))
+                shaft_speed=np.array([[ego_shaft] + ([] if static else [[np.sqrt(tau_traffic) * n_max] * 2])] * 3))
     shield = VesselShield(3, world.hull, config)
     circle = np.array([200.0, 0.0, 20.0])
     quay = np.array([[200.0, -50.0], [200.0, 50.0], [240.0, 50.0], [240.0, -50.0]])  # a 100 m x 40 m pier head
@@ -117,7 +129,7 @@ def closed_loop(scene: str, steps: int, tau_traffic: float = 0.5, config: Vessel
         true_eta, true_nu = world.eta(), world.nu()
         seen_eta = np.stack([true_eta[0], obs.eta[1], true_eta[2]])
         seen_nu = np.stack([true_nu[0], obs.nu[1], true_nu[2]])
-        u_rl = np.tile(FULL_AHEAD, (3, 1))
+        u_rl = np.tile(proposal, (3, 1))
         if scene == "circle":
             u, info = shield.filter(u_rl, seen_eta[:, 0], seen_nu[:, 0], circles=np.tile(circle, (3, 1, 1)))
         elif scene == "polygon":
@@ -125,7 +137,7 @@ def closed_loop(scene: str, steps: int, tau_traffic: float = 0.5, config: Vessel
         else:
             u, info = shield.filter(u_rl, seen_eta[:, 0], seen_nu[:, 0], vessel_pos=seen_eta[:, 1:, :2],
                                     vessel_vel=position_velocity(seen_eta[:, 1:], seen_nu[:, 1:]),
-                                    vessel_radius=np.full((3, 1), radius))
+                                    vessel_radius=np.full((3, 1), radius), vessel_yaw_rate=seen_nu[:, 1:, 2])
         assert np.isfinite(u).all()
         statuses.append(info.status[:2].copy())
         u[2] = u_rl[2]  # env 2 runs without the shield
@@ -141,13 +153,16 @@ def closed_loop(scene: str, steps: int, tau_traffic: float = 0.5, config: Vessel
         else:
             gap = np.linalg.norm(pos[:, 0] - pos[:, 1], axis=-1) - 2 * radius
         clearance = np.minimum(clearance, gap)
-    return clearance, np.array(statuses), world.nu()[:, 0]
+    return clearance, np.array(statuses), world.nu()[:, 0], world.eta()[:, 0]
 
 
+@pytest.mark.parametrize("barrier", ["predictive", "hocbf"])
 @pytest.mark.parametrize("scene", ["circle", "polygon"])
-def test_shield_stops_the_ego_before_a_static_obstacle(scene):
-    config = VesselShieldConfig()
-    clearance, statuses, nu = closed_loop(scene, 300, config=config)
+def test_shield_stops_the_ego_before_a_static_obstacle(scene, barrier):
+    # The predictive barrier's brake backup and the HOCBF both stop at D_safe (the hold backup would turn, but
+    # a full-speed turn does not clear a 40 m quay at 130 m).
+    config = VesselShieldConfig(barrier=barrier)
+    clearance, statuses, nu, _ = closed_loop(scene, 300, config=config)
     assert clearance[2] < 0.0  # without the shield: through the obstacle
     assert statuses[0, 0] == "passthrough"  # a safe action existed at the start
     assert clearance[0] >= config.d_safe_static - 0.05, clearance  # true state: stops at D_safe
@@ -156,9 +171,10 @@ def test_shield_stops_the_ego_before_a_static_obstacle(scene):
     assert np.abs(nu[:2, 0]).max() < 0.2  # stopped
 
 
-def test_shield_keeps_d_safe_to_a_head_on_vessel():
-    config = VesselShieldConfig()
-    clearance, statuses, _ = closed_loop("vessel", 350, tau_traffic=0.5, config=config)
+@pytest.mark.parametrize("barrier", ["predictive", "hocbf"])
+def test_shield_keeps_d_safe_to_a_head_on_vessel(barrier):
+    config = VesselShieldConfig(barrier=barrier)
+    clearance, statuses, _, _ = closed_loop("vessel", 350, tau_traffic=0.5, config=config)
     assert clearance[2] < 0.0  # without the shield: collision
     assert statuses[0, 0] == "passthrough"
     assert clearance[0] >= config.d_safe_vessel - 0.05, clearance
@@ -166,16 +182,44 @@ def test_shield_keeps_d_safe_to_a_head_on_vessel():
     assert not np.isin(statuses, ["relaxed", "emergency"]).any()
 
 
-def test_full_speed_head_on_has_no_safe_action_and_takes_the_relaxed_path():
+def test_position_hocbf_has_no_safe_action_in_a_full_speed_head_on():
     # Closing at 2 x 8.7 m/s while astern tops out at 4.9 m/s: no input in the box keeps D_safe, and the
     # position barrier cannot see a turn (delta enters p_ddot only through the sway-yaw coupling).
-    config = VesselShieldConfig()
-    clearance, statuses, _ = closed_loop("vessel", 300, tau_traffic=1.0, config=config)
+    clearance, statuses, _, _ = closed_loop("vessel", 300, tau_traffic=1.0, config=HOCBF)
     assert clearance[2] < 0.0
     assert (statuses[:, 0] == "relaxed").any() and (statuses[:, 1] == "relaxed").any()
     # Best effort is full astern at 4.8 m/s: the traffic still closes at 3.9 m/s, so D_safe is lost (and contact
     # only postponed) while the unshielded pair collides.
-    assert clearance[0] < config.d_safe_vessel and clearance[0] > clearance[2]
+    assert clearance[0] < HOCBF.d_safe_vessel and clearance[0] > clearance[2]
+
+
+@pytest.mark.parametrize("scene, tau", [("vessel", 1.0), ("crossing", 0.5)])
+def test_predictive_barrier_turns_away_from_a_collision_course(scene, tau):
+    # Full-speed head-on (the HOCBF's infeasible case above) and a crossing from starboard: the predictive barrier
+    # sees the turn (relative degree 1 in the differential thrust) and keeps D_safe without any relaxation.
+    config = VesselShieldConfig()
+    clearance, statuses, nu, eta = closed_loop(scene, 350, tau_traffic=tau, config=config)
+    assert clearance[2] < 0.0
+    assert statuses[0, 0] == "passthrough"
+    assert clearance[0] >= config.d_safe_vessel - 0.05, clearance
+    assert clearance[1] >= config.d_safe_vessel - 0.5, clearance
+    assert not np.isin(statuses, ["relaxed", "emergency"]).any()
+    assert nu[0, 0] > 5.0  # under way again, not stopped
+    if scene == "vessel":
+        assert abs(eta[0, 1]) > 20.0  # head-on: it went round (braking alone cannot avoid the traffic)
+
+
+def test_predictive_barrier_gets_under_way_from_a_vessel_overtaking_from_astern():
+    # The ego at rest proposes to stay there; a vessel comes up from 200 m astern at 6 m/s. The flee backup (full
+    # ahead) keeps D_safe; without the shield the overtaker runs into it.
+    config = VesselShieldConfig()
+    clearance, statuses, nu, _ = closed_loop("astern", 400, tau_traffic=0.7, config=config)
+    assert clearance[2] < 0.0
+    # From rest the shafts spin up from zero: the thrust lag the model neglects (about 2 T_n = 0.56 s to full
+    # thrust) costs about half a metre here.
+    assert clearance[0] >= config.d_safe_vessel - 1.0 and clearance[1] >= config.d_safe_vessel - 1.0, clearance
+    assert not np.isin(statuses, ["relaxed", "emergency"]).any()
+    assert nu[0, 0] > 3.0  # under way
 
 
 # ------------------------------------------------------------------ single calls
@@ -207,7 +251,7 @@ def test_non_finite_inputs_never_reach_the_output():
     eta = np.zeros((4, 3))
     eta[3, 0] = np.nan  # a sensor dropout of the own position
     nu = np.tile([speed, 0.0, 0.0], (4, 1))
-    circles = np.array([[[80.0, 0.0, 10.0], [np.nan, 0.0, 5.0]]] * 4)  # one close circle ahead, one broken entry
+    circles = np.array([[[50.0, 0.0, 10.0], [np.nan, 0.0, 5.0]]] * 4)  # one close circle ahead, one broken entry
     u, info = shield.filter(u_rl, eta, nu, circles=circles)
     assert np.isfinite(u).all()
     assert info.nan_proposal.tolist() == [True, True, False, False] and shield.counters["nan_proposal"] == 2
@@ -217,8 +261,10 @@ def test_non_finite_inputs_never_reach_the_output():
     assert info.status[2] != "passthrough" and u[2, 1] < 1.0  # the valid circle still binds
 
 
-def test_no_safe_action_takes_the_relaxed_path_then_the_emergency_manoeuvre(monkeypatch):
-    shield, speed = usv16_shield(2)
+@pytest.mark.parametrize("barrier", ["predictive", "hocbf"])
+def test_no_safe_action_takes_the_relaxed_path_then_the_emergency_manoeuvre(monkeypatch, barrier):
+    # Linear class-K (max_recovery = inf): 10 m short of D_safe at full speed there is no recovery at rate gamma.
+    shield, speed = usv16_shield(2, VesselShieldConfig(barrier=barrier, max_recovery=float("inf")))
     eta = np.array([[0.0, 0.0, 0.0], [220.0, 0.0, 0.0]])
     nu = np.array([[speed, 0.0, 0.0], [0.0, 0.0, 0.0]])
     circles = np.array([[[38.0, 0.0, 20.0]], [[1e4, 0.0, 1.0]]])  # env 0: 10 m clearance at full speed
@@ -227,17 +273,28 @@ def test_no_safe_action_takes_the_relaxed_path_then_the_emergency_manoeuvre(monk
     assert info.relaxed.all() and (info.status == "relaxed").all() and np.isfinite(u).all()
     assert u[0, 1] == pytest.approx(-1.0, abs=1e-6)  # best effort: full astern
     assert info.clearance[1, 0] < 0.0 and info.active[1, 0]  # inside the polygon: violated
-    monkeypatch.setattr(qp_module.CBFShield, "_solve_relaxed", lambda self, u_ref, G, b: None)
+    monkeypatch.setattr(qp_module.CBFShield, "_solve_relaxed", lambda self, *a: None)
     u, info = shield.filter(np.tile(FULL_AHEAD, (2, 1)), eta, nu, circles=circles, polygons=quay)
     assert info.emergency.all() and (u == VesselShieldConfig().emergency_action).all()
 
 
-def test_piecewise_rows_are_exact_where_the_forward_gain_is_not():
+def test_bounded_recovery_keeps_the_qp_feasible_where_the_hull_can_recover():
+    # The same circle 10 m inside D_safe: the extended class-K function asks for at most max_recovery m/s of
+    # improvement of the predicted clearance, which full astern gives: solved, not relaxed; the answer brakes hard.
+    shield, speed = usv16_shield(1)
+    u, info = shield.filter(FULL_AHEAD[None], np.zeros((1, 3)), np.array([[speed, 0.0, 0.0]]),
+                            circles=np.array([[[38.0, 0.0, 20.0]]]))
+    assert info.status[0] in ("solved_warm", "solved_cold") and info.barrier_value[0, 0] < 0.0
+    assert u[0, 1] < -0.5 and info.max_violation[0] <= 1e-6
+
+
+@pytest.mark.parametrize("barrier", ["predictive", "hocbf"])
+def test_piecewise_rows_are_exact_where_the_forward_gain_is_not(barrier):
     # 32 m surface clearance at 8.7 m/s needs astern thrust, which the forward gain over-states 1.8x.
     kwargs = dict(ego_eta=np.array([[-60.0, 0.0, 0.0]]), circles=np.array([[[0.0, 0.0, 20.0]]]))
     results = {}
     for allocation in ("piecewise", "forward"):
-        shield, speed = usv16_shield(1, VesselShieldConfig(allocation=allocation))
+        shield, speed = usv16_shield(1, VesselShieldConfig(allocation=allocation, barrier=barrier))
         results[allocation] = shield.filter(FULL_AHEAD[None], ego_nu=np.array([[speed, 0.0, 0.0]]), **kwargs)
     (u_pw, info_pw), (u_fw, info_fw) = results["piecewise"], results["forward"]
     assert info_pw.status[0] == info_fw.status[0] == "solved_warm"
@@ -262,7 +319,7 @@ def test_barriers_are_the_nearest_within_range_and_drawable():
 def test_batched_shield_equals_one_shield_per_env():
     rng = np.random.default_rng(1)
     shield, speed = usv16_shield(3)
-    eta = np.stack([rng.uniform(-80, -40, 3), rng.uniform(-10, 10, 3), rng.uniform(-0.3, 0.3, 3)], -1)
+    eta = np.stack([rng.uniform(-60, -40, 3), rng.uniform(-10, 10, 3), rng.uniform(-0.3, 0.3, 3)], -1)
     nu = np.stack([np.full(3, speed), rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.05, 0.05, 3)], -1)
     u_rl, circles = rng.uniform(-1, 1, (3, 2)), np.tile([[0.0, 0.0, 20.0]], (3, 1, 1))
     u, info = shield.filter(u_rl, eta, nu, circles=circles)
@@ -283,6 +340,14 @@ def test_batched_shield_equals_one_shield_per_env():
     (dict(allocation="linear"), r"allocation must be one of \('piecewise', 'forward'\)"),
     (dict(emergency_action=(0.0, -2.0)), r"emergency_action must be two finite numbers in \[-1, 1\]"),
     (dict(lookahead=float("nan")), r"lookahead must be a finite number"),
+    (dict(barrier="cone"), r"barrier must be one of \('predictive', 'hocbf'\)"),
+    (dict(backups=("hold", "coast")), r"backups must be a non-empty tuple of distinct names"),
+    (dict(backups=()), r"backups must be a non-empty tuple"),
+    (dict(tau_min_s=20.0), r"tau_min_s must be a finite number in \(0, 15\]|must be below horizon_s"),
+    (dict(tau_min_s=15.0), r"tau_min_s \(15.0\) must be below horizon_s"),
+    (dict(max_recovery=0.0), r"max_recovery must be a number in \(0, inf\]"),
+    (dict(side_bias=1.5), r"side_bias must be a finite number in \[0, 1\]"),
+    (dict(gamma=0.0), r"gamma must be a finite number in \(0, 100\]"),
 ])
 def test_config_validation(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -319,7 +384,8 @@ def test_padded_polygons_match_the_unpadded_ones():
     u1, info1 = shield.filter(*args, polygons=padded, vertex_mask=vmask)
     np.testing.assert_array_equal(u0, u1)
     assert info0.status[0] == info1.status[0] == "solved_warm" and info1.invalid_inputs[0] == 0
-    np.testing.assert_array_equal(info1.barrier_centre[0, 0], [200.0, 10.0])  # nearest point of the south edge
+    centre = info1.barrier_centre[0, 0]  # on the south edge (nearest to the prediction)
+    assert centre[0] == pytest.approx(200.0) and -50.0 <= centre[1] <= 50.0
 
 
 def test_relinearization_when_the_answer_flips_from_astern_to_ahead():
@@ -327,8 +393,8 @@ def test_relinearization_when_the_answer_flips_from_astern_to_ahead():
     # the first rows keep only the (conservative) astern line, and the answer, ahead, is re-solved on the ahead line.
     args = (np.array([[0.0, -1.0]]), np.zeros((1, 3)), np.zeros((1, 3)))
     kwargs = dict(vessel_pos=np.array([[[-80.0, 0.0]]]), vessel_vel=np.array([[[6.0, 0.0]]]))
-    u, info = usv16_shield(1)[0].filter(*args, **kwargs)
+    u, info = usv16_shield(1, HOCBF)[0].filter(*args, **kwargs)
     assert info.relinearizations[0] == 1 and info.status[0] == "solved_warm" and u[0, 1] > 0.0
     assert abs(info.max_violation[0]) < 1e-6 and info.active[0, 0]  # binding under the exact thrust map
-    u_fw, _ = usv16_shield(1, VesselShieldConfig(allocation="forward"))[0].filter(*args, **kwargs)
+    u_fw, _ = usv16_shield(1, VesselShieldConfig(allocation="forward", barrier="hocbf"))[0].filter(*args, **kwargs)
     np.testing.assert_allclose(u, u_fw, atol=1e-6)  # ahead, the forward gain is exact: same optimum

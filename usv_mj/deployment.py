@@ -82,9 +82,13 @@ class Deployment:
     def __init__(self, env, controller: Callable, config: DeploymentConfig | None = None):
         self.env, self.controller = env, controller
         self.config = config or DeploymentConfig()
-        self.shield = VesselShield(env.num_envs, env.world.hull, self.config.shield_config) if self.config.shield else None
+        self.shield = (VesselShield(env.num_envs, env.world.hull, self.config.shield_config) if self.config.shield
+                       else None)
         self.emergency_count = np.zeros(env.num_envs, np.int64)
         self._episode = env.episode.copy()
+        self.last: dict = {}
+        """The last decision: ``proposal``, ``action`` (B, 2), ``risk`` (B,), ``emergency`` (B,) and the shield's
+        :class:`~usv_mj.shield.vessel.VesselShieldInfo` as ``shield`` (None without a shield), for diagnostics."""
 
     def step(self):
         env, config = self.env, self.config
@@ -110,12 +114,15 @@ class Deployment:
                 proposal, perception.ego_eta, perception.ego_nu, circles=scene.circles, circle_mask=scene.circle_valid,
                 polygons=scene.polygons, polygon_mask=scene.polygon_counts > 0, vertex_mask=vertex_mask,
                 vessel_pos=perception.vessel_eta[..., :2], vessel_vel=perception.vessel_velocity,
-                vessel_mask=perception.vessel_valid, vessel_radius=0.5 * scene.length[:, 1:])
+                vessel_mask=perception.vessel_valid, vessel_radius=0.5 * scene.length[:, 1:],
+                vessel_yaw_rate=perception.vessel_nu[..., 2])
             barriers = (info.modified, info.barrier_centre, info.barrier_radius)
             counts["shield_interventions"] = info.modified.astype(float)
             counts["shield_infeasible"] = (info.relaxed | info.emergency).astype(float)
         action = np.where(emergency[:, None], np.asarray(config.emergency_action), action)
         counts["emergency_steps"] = emergency.astype(float)
+        self.last = {"proposal": proposal, "action": action, "risk": risk, "emergency": emergency,
+                     "shield": info if self.shield is not None else None}
         result = env.step(action, proposal=proposal, barriers=barriers, abort=abort, counts=counts)
         return result
 

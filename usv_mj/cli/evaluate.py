@@ -18,6 +18,7 @@ import numpy as np
 from usv_mj.controllers import CONTROLLERS, make_controller
 from usv_mj.deployment import DeploymentConfig, run_deployment
 from usv_mj.runs import create_run_dir, to_jsonable, versions, write_json
+from usv_mj.shield.config import BARRIERS, VesselShieldConfig
 from usv_mj.tasks import TASK_NAMES, task_config
 
 SUITES = {"edge_cases": "edge_case"}
@@ -48,6 +49,8 @@ def register(subparsers) -> None:
                                            "of the worst episodes.")
     ev.add_argument("--suite", required=True, choices=sorted(SUITES) + list(TASK_NAMES))
     ev.add_argument("--shield", choices=("on", "off"), default="on")
+    ev.add_argument("--barrier", choices=BARRIERS, default="predictive",
+                    help="shield barrier: predictive look-ahead (default) or the position HOCBF")
     ev.add_argument("--videos", type=int, default=3, help="videos of the K worst episodes (default 3; 0: none)")
     _common(ev)
     ev.set_defaults(func=evaluate)
@@ -60,7 +63,8 @@ def _run(args, task: str, shield: bool, record: bool, job: str):
     overrides = {} if args.time_limit is None else {"time_limit_s": args.time_limit}
     config = task_config(task, **overrides)
     write_json(folder / "config.json", {"command": job, "task": task, "controller": args.controller,
-                                        "shield": shield, "episodes": args.episodes, "seed": args.seed,
+                                        "shield": shield, "barrier": getattr(args, "barrier", "predictive"),
+                                        "episodes": args.episodes, "seed": args.seed,
                                         "num_envs": args.num_envs, "task_config": _describe(config),
                                         "versions": versions()})
     from tqdm import tqdm
@@ -71,8 +75,10 @@ def _run(args, task: str, shield: bool, record: bool, job: str):
         bar.update(done - bar.n)
 
     started = time.perf_counter()
+    shield_config = VesselShieldConfig(barrier=getattr(args, "barrier", "predictive"))
     episodes, records = run_deployment(task, args.episodes, args.seed, make_controller(args.controller),
-                                       num_envs=args.num_envs, config=DeploymentConfig(shield=shield),
+                                       num_envs=args.num_envs,
+                                       config=DeploymentConfig(shield=shield, shield_config=shield_config),
                                        record=record, progress=progress, **overrides)
     bar.close()
     with (folder / "episodes.jsonl").open("w") as handle:
@@ -124,7 +130,9 @@ def evaluate(args) -> int:
         outcomes[e["outcome"]] = outcomes.get(e["outcome"], 0) + 1
     report = {
         "episodes": len(episodes), "collision_rate": float(np.mean([e["collision"] for e in episodes])),
-        "min_distance_mean": float(np.mean(distances[np.isfinite(distances)])) if np.isfinite(distances).any() else math.nan,
+        "min_distance_mean": (float(np.mean(distances[np.isfinite(distances)])) if np.isfinite(distances).any()
+                              else math.nan),
+        "min_distance_median": float(np.median(distances)), "min_distance_p05": float(np.percentile(distances, 5)),
         "min_distance_min": float(distances.min()), "intervention_rate":
             sum(e.get("shield_interventions", 0.0) for e in episodes) / decisions if decisions else 0.0,
         "infeasible_count": int(sum(e.get("shield_infeasible", 0.0) for e in episodes)), "outcomes": outcomes,
@@ -142,7 +150,8 @@ def evaluate(args) -> int:
         print(json.dumps(to_jsonable({k: v for k, v in report.items() if k not in ("shield", "suite", "seconds")})))
     else:
         print(f"{args.suite} (shield {args.shield}): {report['episodes']} episodes, collision rate "
-              f"{report['collision_rate']:.3f}, min distance mean {report['min_distance_mean']:.1f} m / min "
+              f"{report['collision_rate']:.3f}, min distance mean {report['min_distance_mean']:.1f} m / median "
+              f"{report['min_distance_median']:.1f} m / p05 {report['min_distance_p05']:.1f} m / min "
               f"{report['min_distance_min']:.1f} m, interventions {report['intervention_rate']:.3f}, "
               f"infeasible {report['infeasible_count']}, outcomes {outcomes}\nrun folder: {folder}")
     return 0

@@ -200,6 +200,22 @@ def position_acceleration_thrust(eta: np.ndarray, nu: np.ndarray, hull: HullArra
     return _position_terms(eta, nu, d0, hull.mass_matrix_inv @ thrust_mixing(hull), lookahead)
 
 
+def yaw_and_position_thrust(eta: np.ndarray, nu: np.ndarray, hull: HullArrays, current: np.ndarray | None = None
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``p_ddot = a0 + P @ T`` of the body origin and ``r_dot = rho0 + rho1 @ T`` per propeller thrust ``T`` (N).
+
+    Returns ``a0 (..., 2)`` (m/s^2), ``P (..., 2, 2)`` (m/s^2 per N), ``rho0 (...)`` (rad/s^2) and ``rho1 (..., 2)``
+    (rad/s^2 per N): the inputs of the predictive barrier (:mod:`usv_mj.shield.predictive`).
+    """
+    eta, nu = np.asarray(eta, dtype=float), np.asarray(nu, dtype=float)
+    u_c, v_c = _body_current(eta[..., 2], current)
+    zero = np.zeros_like(u_c)
+    d0 = np.stack(acceleration_components(nu[..., 0], nu[..., 1], nu[..., 2], u_c, v_c, zero, zero, zero, hull), -1)
+    d1 = hull.mass_matrix_inv @ thrust_mixing(hull)
+    a0, P = _position_terms(eta, nu, d0, d1, 0.0)
+    return a0, P, d0[..., 2], d1[..., 2, :]
+
+
 def _position_terms(eta, nu, d0, d1, lookahead):
     bow, stbd = _bow_and_starboard(eta[..., 2])
     rot = np.stack([bow, stbd], axis=-1)  # R2(psi): columns bow, starboard

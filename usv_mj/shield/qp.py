@@ -1,6 +1,7 @@
 """The CBF-QP safety filter of paper §3.6.3, solved with ProxSuite (dense), and its batched form.
 
-    u* = argmin_u  (u - u_rl)^T W (u - u_rl)   s.t.   G u <= b  (HOCBF rows, :mod:`usv_mj.shield.barriers`),
+    u* = argmin_u  (u - u_rl)^T W (u - u_rl)   s.t.   G u <= b  (CBF rows: :mod:`usv_mj.shield.barriers`,
+                                                                 :mod:`usv_mj.shield.predictive`),
                                                       u_min <= u <= u_max  (actuator bounds)
 
 with ``W`` diagonal. Per call, cheapest first (each step is exact, never a heuristic):
@@ -19,11 +20,16 @@ with ``W`` diagonal. Per call, cheapest first (each step is exact, never a heuri
    feasibility, complementarity, stationarity; NaN fails). A failure re-solves cold: a fresh ``init`` with no
    initial guess on a second object (``cold_backend``); the warm object re-initialises at its next use.
    ``solved_warm`` means the first attempt passed (warm-started whenever its object had a result),
-   ``solved_cold`` that a cold re-solve was needed.
-4. ``relaxed``: if the cold solve fails too, every row gets a slack ``s >= 0`` with the exact penalty
-   ``rho (s^2 / 2 + s)`` and ``relaxed=True`` is flagged (infeasible rows, e.g. braking limits cannot meet
-   one). If all slacks come out zero the penalty certifies the unrelaxed optimum: status ``solved_cold``
-   (counted as ``relaxed_certified``).
+   ``solved_cold`` that a cold re-solve was needed. A warm attempt without an answer (``PROXQP_PRIMAL_INFEASIBLE``,
+   or ``PROXQP_MAX_ITER_REACHED``, which is how ProxSuite mostly ends on an infeasible shield QP) skips the cold
+   re-solve: the next step certifies or refutes it at the cost of one small QP. With ``max_iter = 50`` (warm
+   solves take a median 5 iterations) an infeasible decision costs about 2 ms instead of 9.5 ms.
+4. ``relaxed``: if the cold solve fails too (or infeasibility was reported), the rows get slacks ``s >= 0`` with
+   the exact penalty ``rho (s^2 / 2 + s)`` and ``relaxed=True`` is flagged (infeasible rows, e.g. braking
+   limits cannot meet one). Slacks go to the working set the unrelaxed QP failed on, and rows the relaxed answer
+   violates join (constraint generation again: exact, and a 64-row relaxation costs a QP of 2 + 2-3
+   variables instead of 2 + 64). If all slacks come out zero the penalty certifies the unrelaxed optimum:
+   status ``solved_cold`` (counted as ``relaxed_certified``).
 5. ``emergency``: if even that fails (or the rows are not finite), ``u = clip(emergency_action)`` (or
    ``clip(u_rl)``) and ``emergency=True``: the caller hands over to the emergency manoeuvre (Algorithm 2).
 
@@ -48,125 +54,22 @@ References: Ames et al. (2019), "Control barrier functions: theory and applicati
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 import time
-from typing import NamedTuple
 
 import numpy as np
 import proxsuite
 
-from usv_mj.shield.barriers import hocbf_constraints
+from usv_mj.shield.settings import BACKENDS, STATUSES, Intervention, ShieldConfig
+
+__all__ = ["STATUSES", "CBFShield", "Intervention", "ShieldConfig"]
 
 _px = proxsuite.proxqp
 _BIG = 1e20
 _SOLVED, _NO_GUESS = _px.PROXQP_SOLVED, _px.InitialGuess.NO_INITIAL_GUESS
+_INFEASIBLE = _px.PROXQP_PRIMAL_INFEASIBLE
 _WARM = _px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-_BACKENDS = {"automatic": _px.dense.DenseBackend.Automatic, "primal_ldlt": _px.dense.DenseBackend.PrimalLDLT,
-             "primal_dual_ldlt": _px.dense.DenseBackend.PrimalDualLDLT}
-STATUSES = ("passthrough", "clipped", "solved_warm", "solved_cold", "relaxed", "emergency")
-
-
-def _check(name: str, value: float, low: float, high: float, *, low_open: bool = True, integer: bool = False) -> None:
-    ok = isinstance(value, int) if integer else isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not (ok and math.isfinite(value) and (value > low if low_open else value >= low) and value <= high):
-        kind = "an integer" if integer else "a finite number"
-        raise ValueError(f"ShieldConfig.{name} must be {kind} in {'(' if low_open else '['}{low:g}, {high:g}], "
-                         f"got {value!r}")
-
-
-@dataclasses.dataclass(frozen=True)
-class ShieldConfig:
-    """Gains, tolerances and limits of the CBF shield (paper §3.6), validated on construction.
-
-    ``k1``, ``k2`` and ``d_safe`` shape the barrier rows (:meth:`barrier_rows`); the QP only sees the rows.
-    """
-
-    k1: float = 0.5
-    """HOCBF gain of ``psi_1 = h_dot + k1 h`` (1/s). Allowed (0, 100]."""
-    k2: float = 0.5
-    """HOCBF gain of ``psi_1_dot + k2 psi_1 >= 0`` (1/s). Allowed (0, 100]."""
-    d_safe: float = 50.0
-    """Safety distance (m); paper Table 11 reports minimum distances of ``D_safe + eps`` ~ 50 m. Allowed (0, 1e4]."""
-    slack_penalty: float = 1e6
-    """Penalty ``rho`` of the relaxed QP's slacks (per unit of row residual, m/s^2 for normalised rows).
-    Allowed [1, 1e12]."""
-    feas_tol: float = 1e-6
-    """Accepted row violation ``G u - b <= feas_tol (1 + |b|)`` and box violation. Allowed (0, 1e-2]."""
-    kkt_tol: float = 1e-5
-    """Tolerance of our stationarity and complementarity check on ProxSuite's answer. Allowed (0, 1e-1]."""
-    active_tol: float = 1e-5
-    """Rows with ``G u - b >= -active_tol`` at the solution are reported active. Allowed (0, 1]."""
-    eps_abs: float = 1e-8
-    """ProxSuite absolute accuracy; must not exceed ``feas_tol``. Allowed (0, 1e-2]."""
-    eps_primal_inf: float = 1e-9
-    """ProxSuite's primal infeasibility threshold. Its default 1e-4 declared feasible shield QPs with small
-    feasible polygons infeasible (3 in 18 450 bench solves); at 1e-9 none, and a truly infeasible QP still
-    stops in < 1 ms. Allowed (0, 1e-2]."""
-    max_iter: int = 200
-    """ProxSuite iteration cap per solve (bounds the latency). Allowed [1, 100000]."""
-    max_constraints: int = 64
-    """Most barrier rows per call (a shape check; also bounds the QP cache). Allowed [1, 4096]."""
-    backend: str = "primal_dual_ldlt"
-    """ProxSuite dense backend of the warm-started solves: "automatic", "primal_ldlt" or "primal_dual_ldlt"."""
-    cold_backend: str = "primal_ldlt"
-    """Backend of the cold re-solves and the relaxed QP (PrimalLDLT returned far fewer wrong answers cold)."""
-    mu_in: float = 1e-3
-    """ProxSuite's initial inequality proximal parameter (``default_mu_in``; its default 0.1 took 2-3x the
-    iterations on shield QPs). Allowed (0, 1]."""
-    check_duality_gap: bool = True
-    """ProxSuite's duality-gap stopping test (cuts its wrong 'solved' answers; our KKT check stays on)."""
-    log_size: int = 10_000
-    """Interventions kept in ``CBFShield.log`` (a ring buffer; counters count all). Allowed [0, 1e7]."""
-
-    def __post_init__(self) -> None:
-        for name, high in (("k1", 100), ("k2", 100), ("d_safe", 1e4), ("feas_tol", 1e-2), ("kkt_tol", 1e-1),
-                           ("active_tol", 1), ("eps_abs", 1e-2), ("eps_primal_inf", 1e-2)):
-            _check(name, getattr(self, name), 0, high)
-        _check("slack_penalty", self.slack_penalty, 1, 1e12, low_open=False)
-        _check("max_iter", self.max_iter, 1, 100_000, low_open=False, integer=True)
-        _check("max_constraints", self.max_constraints, 1, 4096, low_open=False, integer=True)
-        _check("log_size", self.log_size, 0, 1e7, low_open=False, integer=True)
-        if self.eps_abs > self.feas_tol:
-            raise ValueError(f"ShieldConfig.eps_abs ({self.eps_abs:g}) must not exceed feas_tol "
-                             f"({self.feas_tol:g}): the solver's answers would fail the feasibility check")
-        _check("mu_in", self.mu_in, 0, 1)
-        if not isinstance(self.check_duality_gap, bool):
-            raise ValueError(f"ShieldConfig.check_duality_gap must be a bool, got {self.check_duality_gap!r}")
-        for name in ("backend", "cold_backend"):
-            if getattr(self, name) not in _BACKENDS:
-                raise ValueError(f"ShieldConfig.{name} must be one of {sorted(_BACKENDS)}, got {getattr(self, name)!r}")
-
-    def barrier_rows(self, p: np.ndarray, p_dot: np.ndarray, a0: np.ndarray, A1: np.ndarray, *,
-                     d_safe: np.ndarray | float | None = None, flat: np.ndarray | bool = False):
-        """:func:`~usv_mj.shield.barriers.hocbf_constraints` with this config's ``k1``, ``k2`` and (unless given,
-        e.g. with obstacle radii folded in) ``d_safe``; returns ``(G, b)`` for ``G u <= b``."""
-        return hocbf_constraints(p, p_dot, a0, A1, self.d_safe if d_safe is None else d_safe, self.k1, self.k2,
-                                 flat=flat)
-
-
-class Intervention(NamedTuple):
-    """What the shield did on one call (immutable; ``CBFShield.log`` keeps the latest ones)."""
-
-    status: str
-    """One of :data:`STATUSES`."""
-    active: tuple[int, ...]
-    """Rows active at the returned ``u`` (``G u - b >= -active_tol``) or violated by the proposal."""
-    delta_norm: float
-    """``||u - u_rl||_2`` (``u_rl`` after NaN replacement)."""
-    solve_time_us: float
-    """Wall time of the whole call (µs)."""
-    modified: bool
-    """``u`` differs from the proposal (always true for a NaN proposal)."""
-    relaxed: bool
-    emergency: bool
-    nan_proposal: bool
-    max_violation: float
-    """``max(G u - b)`` at the returned ``u`` (<= feas_tol unless relaxed or emergency; -inf without rows)."""
-    n_constraints: int
-    n_working: int
-    """Rows in the last QP solved (0 when no QP ran)."""
-    reason: str = ""
+_BACKENDS = BACKENDS  # the name bench/shield.py imports
 
 
 class CBFShield:
@@ -266,10 +169,11 @@ class CBFShield:
             work.update(self._prev_active)
         out = self._solve_working_set(u_in, ul, G, b, work)
         if out is None:
-            x = self._solve_relaxed(u_in, G, b)
-            if x is None:
+            relaxed = self._solve_relaxed(u_in, G, b, work)
+            if relaxed is None:
                 return self._emergency(t0, u_in, G, b, nan, emergency_action, "relaxed QP failed")
-            n_work, r = int(np.isfinite(b).sum()), (G @ x - b).tolist()
+            x, n_work = relaxed
+            r = (G @ x - b).tolist()
             tf = self.config.feas_tol
             if all(ri <= tf * (1.0 + abs(bi)) for ri, bi in zip(r, b.tolist())):
                 # Zero slack: the exact penalty certifies this as the unrelaxed optimum, the infeasibility
@@ -287,7 +191,8 @@ class CBFShield:
 
     # ------------------------------------------------------------------ QP plumbing
     def _entry(self, kind: str, n: int, k: int) -> list:
-        """Cached ``[QP, l_rows, initialised]`` per ``(kind, k)``: ProxSuite dense dims are fixed at construction."""
+        """Cached ``[QP, l_rows, initialised, last status]`` per ``(kind, k)`` (ProxSuite dense dims are fixed at
+        construction)."""
         entry = self._qps.get((kind, k))
         if entry is None:
             cfg = self.config
@@ -297,7 +202,7 @@ class CBFShield:
             st.eps_abs, st.eps_rel, st.max_iter, st.default_mu_in = cfg.eps_abs, 0.0, cfg.max_iter, cfg.mu_in
             st.check_duality_gap, st.eps_primal_inf = cfg.check_duality_gap, cfg.eps_primal_inf
             st.eps_duality_gap_abs, st.eps_duality_gap_rel = cfg.eps_abs, 0.0
-            entry = [qp, np.full(k, -_BIG), False]
+            entry = [qp, np.full(k, -_BIG), False, None]
             self._qps[(kind, k)] = entry
         return entry
 
@@ -319,6 +224,7 @@ class CBFShield:
             qp.update(g=g, C=C, u=u)
             qp.solve()
         res = qp.results
+        entry[3] = res.info.status
         if res.info.status != _SOLVED:
             entry[2] = False  # never warm-start from a failed solve
             return None
@@ -367,6 +273,13 @@ class CBFShield:
             k = len(idx)
             warm = self._entry("warm", self.m, k)
             sol = self._run(warm, self._H, g, Gw, bw, self.u_min, self.u_max, False)
+            if sol is None:
+                # No answer (primal infeasibility reported, or the iteration cap reached: ProxSuite's usual
+                # outcome on an infeasible QP) goes straight to the relaxed QP, which certifies it (zero slack:
+                # the QP was feasible and the answer is its optimum) at the cost of one small QP; a cold
+                # re-solve would cost another max_iter iterations first.
+                self.counters["infeasible_reported" if warm[3] == _INFEASIBLE else "max_iter_reached"] += 1
+                return None
             if sol is None or not self._kkt_ok(sol[0].tolist(), sol[1].tolist(), Gwl, bwl, ul):
                 self.counters["cold_resolve"] += 1
                 cold_used, warm[2] = True, False
@@ -382,23 +295,40 @@ class CBFShield:
                 return x, ("solved_cold" if cold_used else "solved_warm"), k, r
             work.update(new)
 
-    def _solve_relaxed(self, u_ref: np.ndarray, G: np.ndarray, b: np.ndarray):
-        """Per-row slacks ``G u - s <= b``, ``s >= 0``, penalty ``rho (s^2/2 + s)``; ``u`` or ``None``."""
-        cfg, m = self.config, self.m
-        idx = np.flatnonzero(np.isfinite(b))
-        k = idx.size
-        C = np.hstack([G[idx], -np.eye(k)])
-        rho = np.full(k, cfg.slack_penalty)
-        H = np.diag(np.concatenate([self.weight, rho]))
-        g = np.concatenate([self._neg_w * u_ref, rho])
-        lo, hi = np.concatenate([self.u_min, np.zeros(k)]), np.concatenate([self.u_max, np.full(k, _BIG)])
-        sol = self._run(self._entry("relaxed", m + k, k), H, g, C, b[idx], lo, hi, True)
-        if sol is None or not np.isfinite(sol[0]).all():
-            return None
-        x, tol = sol[0], cfg.feas_tol
-        if (x < lo - tol).any() or (x > hi + tol).any() or (C @ x - b[idx] > tol * (1.0 + np.abs(b[idx]))).any():
-            return None
-        return np.clip(x[:m], self.u_min, self.u_max)
+    def _solve_relaxed(self, u_ref: np.ndarray, G: np.ndarray, b: np.ndarray, work: set):
+        """Per-row slacks ``G u - s <= b``, ``s >= 0``, penalty ``rho (s^2/2 + s)``; ``(u, rows)`` or ``None``.
+
+        Constraint generation as in :meth:`_solve_working_set`: slacks only for the rows of ``work`` (the set the
+        unrelaxed QP failed on), then every row the answer violates joins. A subset's optimum that meets all other
+        rows is the optimum of the relaxed QP over all rows (their slacks can be zero, and dropping rows only
+        lowers the optimum), so a 64-row relaxation usually costs a ProxSuite QP with 2 + 2-3 variables.
+        """
+        cfg, m, tf = self.config, self.m, self.config.feas_tol
+        finite = np.isfinite(b)
+        work = {i for i in work if finite[i]}
+        if not work:
+            work = set(np.flatnonzero(finite).tolist()[:1])
+        tol_rows = tf * (1.0 + np.abs(np.where(finite, b, 0.0)))
+        while True:
+            idx = np.array(sorted(work))
+            k = idx.size
+            C = np.hstack([G[idx], -np.eye(k)])
+            rho = np.full(k, cfg.slack_penalty)
+            H = np.diag(np.concatenate([self.weight, rho]))
+            g = np.concatenate([self._neg_w * u_ref, rho])
+            lo, hi = np.concatenate([self.u_min, np.zeros(k)]), np.concatenate([self.u_max, np.full(k, _BIG)])
+            sol = self._run(self._entry("relaxed", m + k, k), H, g, C, b[idx], lo, hi, True)
+            if sol is None or not np.isfinite(sol[0]).all():
+                return None
+            x = sol[0]
+            if (x < lo - tf).any() or (x > hi + tf).any() or (C @ x - b[idx] > tol_rows[idx]).any():
+                return None
+            u = np.clip(x[:m], self.u_min, self.u_max)
+            new = set(np.flatnonzero(finite & (G @ u - b > tol_rows)).tolist()) - work
+            if not new:
+                self.counters["relaxed_rows"] += k
+                return u, k
+            work |= new
 
     # ------------------------------------------------------------------ records
     def _record(self, t0: int, status: str, u: np.ndarray, ul: list, active: tuple, max_violation: float, K: int,
