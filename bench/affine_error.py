@@ -2,7 +2,7 @@
 
 For each bundled vessel class, ``--states`` random states (surge in [-0.3, 1] U_max, sway in [-0.1, 0.1] U_max,
 yaw rate in [-1, 1] r_max, any heading; U_max and r_max from the class's own thrust and damping) and random held
-actions ``[delta, tau]`` in ``[-1, 1]^2`` are simulated by :class:`usv_mj.world.World` (true state, still water,
+actions ``[delta, tau]`` in ``[-1, 1]^2`` are simulated by :class:`usv_mj.sim.world.World` (true state, still water,
 10 Hz control, 0.02 s physics) and predicted by integrating ``x_dot = f(x) + g(x) u``
 (:func:`usv_mj.shield.affine.predict`, RK4) with the same held action. Per vessel, horizon (0.1, 0.5, 1 s) and
 allocation model (``piecewise``: the exact steady thrust map; ``forward``: the forward-region gain) it reports
@@ -39,7 +39,7 @@ from usv_mj.shield.affine import (  # noqa: E402
     thrust_limits,
 )
 from usv_mj.vessels import VESSEL_NAMES, action_to_shaft_speeds, get_vessel  # noqa: E402
-from usv_mj.world import World  # noqa: E402
+from usv_mj.sim.world import World  # noqa: E402
 
 
 def speed_limits(hull) -> tuple[np.ndarray, np.ndarray]:

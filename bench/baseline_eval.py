@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from usv_mj.control import BaselineConfig, BaselineController, aggregate, run_episodes  # noqa: E402
 from usv_mj.runs import to_jsonable, versions  # noqa: E402
-from usv_mj.tasks.config import TASK_NAMES  # noqa: E402
+from usv_mj.tasks import ALL_TASKS  # noqa: E402
 
 
 class _Counting:
@@ -40,7 +40,7 @@ class _Counting:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--tasks", nargs="+", default=["open_ocean", "port"], choices=TASK_NAMES)
+    parser.add_argument("--tasks", nargs="+", default=["open_ocean", "port"], choices=list(ALL_TASKS))
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-envs", type=int, default=50)

@@ -37,8 +37,8 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from usv_mj.controllers import make_controller  # noqa: E402
-from usv_mj.deployment import Deployment, DeploymentConfig  # noqa: E402
+from usv_mj.control.controllers import make_controller  # noqa: E402
+from usv_mj.control.deployment import Deployment, DeploymentConfig  # noqa: E402
 from usv_mj.shield import VesselShieldConfig  # noqa: E402
 from usv_mj.scenarios.events import CurrentSurge, GhostVessel, SensorDropout, SuddenSwerve  # noqa: E402
 from usv_mj.tasks import MaritimeEnv, task_config  # noqa: E402

@@ -27,11 +27,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from usv_mj.randomization import RandomizationConfig  # noqa: E402
+from usv_mj.sim.randomization import RandomizationConfig  # noqa: E402
 from timing import median_rate  # noqa: E402
 from usv_mj.runs import versions  # noqa: E402
 from usv_mj.vessels import get_vessel  # noqa: E402
-from usv_mj.world import World, WorldConfig  # noqa: E402
+from usv_mj.sim.world import World, WorldConfig  # noqa: E402
 
 CONFIG = WorldConfig(randomization=RandomizationConfig.standard())
 

@@ -38,7 +38,7 @@ def plot_trial(results: Sequence, path: str | Path, title: str | None = None) ->
 
 
 def plot_episodes(records: Sequence, path: str | Path, columns: int = 4) -> Path:
-    """Top-down tracks of recorded episodes (usv_mj.episode.EpisodeRecord): ego, traffic, obstacles, path."""
+    """Top-down tracks of recorded episodes (usv_mj.tasks.episode.EpisodeRecord): ego, traffic, obstacles, path."""
     from matplotlib.patches import Circle, Polygon
 
     count = len(records)

@@ -1,8 +1,8 @@
 """Headless videos of recorded episodes: MuJoCo offscreen frames with OpenCV overlays, H.264 MP4 out.
 
-Rendering happens after the rollout, from the recorded states of an :class:`~usv_mj.episode.EpisodeRecord`
+Rendering happens after the rollout, from the recorded states of an :class:`~usv_mj.tasks.episode.EpisodeRecord`
 (nothing here steps physics): the scene is rebuilt from the record's ``meta`` with
-:func:`usv_mj.model.build_spec` and each frame sets ``qpos`` from ``eta``. One ``mujoco.Renderer`` draws every
+:func:`usv_mj.sim.model.build_spec` and each frame sets ``qpos`` from ``eta``. One ``mujoco.Renderer`` draws every
 frame and is closed at the end (:class:`EpisodeRenderer` is a context manager).
 
 Scene, added to the spec ``build_spec`` returns:
@@ -47,7 +47,7 @@ import numpy as np  # noqa: E402
 from eval import render_overlays as ov  # noqa: E402
 from eval.render_scene import build_render_model, check_record, qpos_at, vessel_dimensions  # noqa: E402
 from eval.video import Mp4Writer, h264_encoder  # noqa: E402
-from usv_mj.episode import EpisodeRecord  # noqa: E402
+from usv_mj.tasks.episode import EpisodeRecord  # noqa: E402
 
 MS_TO_KNOTS = 3600.0 / 1852.0
 

@@ -225,7 +225,7 @@ def draw_trg_edges(img: np.ndarray, proj: CameraProjection, positions: np.ndarra
                    valid: np.ndarray, encounter: np.ndarray, num_vessels: int) -> None:
     """TRG edges between entity positions (N, 2) [north, east], one line per undirected pair.
 
-    Entities ``0 .. num_vessels - 1`` are the vessel slots (0 the ego, usv_mj.trg's layout), the rest static
+    Entities ``0 .. num_vessels - 1`` are the vessel slots (0 the ego, usv_mj.tasks.trg's layout), the rest static
     obstacles. Ego-vessel edges take the colour of the ego's encounter with that vessel, vessel-vessel and
     obstacle edges fixed colours.
     """

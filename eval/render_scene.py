@@ -13,9 +13,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from usv_mj.episode import EpisodeRecord
+from usv_mj.tasks.episode import EpisodeRecord
 from usv_mj.frames import qpos_from_eta
-from usv_mj.model import build_spec
+from usv_mj.sim.model import build_spec
 from usv_mj.vessels import VESSEL_NAMES, VesselParams, get_vessel
 
 OBSTACLE_HEIGHT = 3.0

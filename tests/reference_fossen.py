@@ -1,6 +1,6 @@
 """An independent reference: Fossen's 3-DOF Otter model written out with plain matrices, for scipy.
 
-This deliberately shares no code with usv_mj.hydrodynamics or usv_mj.world: the matrices are
+This deliberately shares no code with usv_mj.sim.hydrodynamics or usv_mj.sim.world: the matrices are
 written as in Fossen (2021) (M = M_RB + M_A, C_RB angular-velocity form eq. 3.63, C_A eq. 6.51,
 linear + quadratic yaw damping, cross-flow strip theory eq. 6.130 with Fossen's 21 stations), the
 current enters through nu_r with the body-frame rotation term nu_c_dot = -S(r) nu_c, the shaft speed

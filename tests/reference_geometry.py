@@ -3,7 +3,7 @@ they moved into numba kernels, copied verbatim, for tests/test_geometry_kernels.
 
 Copied from usv_mj/colregs/geometry.py (cpa), usv_mj/tasks/geometry.py (to_body, footprint_corners,
 circle_clearance, polygon_distance, polygon_clearance), usv_mj/tasks/perception.py (nearest_obstacles) and
-usv_mj/trg.py (build_trg). Do not change them to follow the kernels: they are the reference.
+usv_mj/tasks/trg.py (build_trg). Do not change them to follow the kernels: they are the reference.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 
 from usv_mj.colregs import CONVERSE_ENCOUNTER, Encounter, classify_encounter
 from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS
-from usv_mj.trg import TRG, EdgeKind, EntityKind, TRGConfig
+from usv_mj.tasks.trg import TRG, EdgeKind, EntityKind, TRGConfig
 
 
 

@@ -1,9 +1,9 @@
 """An independent oracle for the compiled physics kernels: the numpy code they replaced, copied verbatim.
 
 These are the numpy implementations, as they stood before the numba kernels (same equations, same units),
-of :func:`usv_mj.hydrodynamics.crossflow_components`, ``acceleration_components`` and
+of :func:`usv_mj.sim.hydrodynamics.crossflow_components`, ``acceleration_components`` and
 ``propulsion_components``, ``CurrentField.velocity_components``, ``Weather.wind_components``,
-``World._generalized_acceleration``, ``Sensors.read`` and the counter-based draws of :mod:`usv_mj.rng`.
+``World._generalized_acceleration``, ``Sensors.read`` and the counter-based draws of :mod:`usv_mj.sim.rng`.
 ``tests/test_physics_kernels.py`` checks the kernels against them. The former methods take the object
 (``self``) whose attributes they read, so they run on live ``CurrentField`` / ``Weather`` / ``World`` /
 ``Sensors`` instances (or stand-ins); the only edits are those renames, the calls of the former methods
@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 
 from usv_mj.frames import wrap_pi
-from usv_mj.weather import RHO_AIR
+from usv_mj.sim.weather import RHO_AIR
 
-# --- usv_mj.hydrodynamics -------------------------------------------------------------------------
+# --- usv_mj.sim.hydrodynamics -------------------------------------------------------------------------
 
 def crossflow_components(v_r: np.ndarray, r: np.ndarray, hull: HullArrays) -> tuple[np.ndarray, np.ndarray]:
     """Cross-flow sway force Y_h (N) and yaw moment N_h (N·m) by strip theory (Fossen 2021, eq. 6.130).
@@ -65,7 +65,7 @@ def propulsion_components(shaft_speed: np.ndarray, hull: HullArrays) -> tuple[np
     return thrust[..., 0] + thrust[..., 1], hull.prop_offset * (thrust[..., 0] - thrust[..., 1])
 
 
-# --- usv_mj.currents.CurrentField ------------------------------------------------------------------
+# --- usv_mj.sim.currents.CurrentField ------------------------------------------------------------------
 
 def current_velocity_components(self, north: np.ndarray, east: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Current velocity (v_north, v_east) in m/s at positions north, east (m), each (B, V)."""
@@ -87,7 +87,7 @@ def current_velocity_components(self, north: np.ndarray, east: np.ndarray) -> tu
     return np.broadcast_to(v_north, north.shape), np.broadcast_to(v_east, north.shape)
 
 
-# --- usv_mj.weather.Weather --------------------------------------------------------------------------
+# --- usv_mj.sim.weather.Weather --------------------------------------------------------------------------
 
 def wind_components(self, u, v, cos_psi, sin_psi, hull) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Wind force (X, Y, N) in the body frame (N, N, N·m) on vessels with body velocity u, v (B, V)."""
@@ -101,7 +101,7 @@ def wind_components(self, u, v, cos_psi, sin_psi, hull) -> tuple[np.ndarray, np.
             q * cfg.c_n * hull.lateral_area * hull.length * np.sin(2.0 * beta))
 
 
-# --- usv_mj.rng ------------------------------------------------------------------------------------
+# --- usv_mj.sim.rng ------------------------------------------------------------------------------------
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -139,7 +139,7 @@ def normal(key: np.uint64, sim_ids: np.ndarray, counter: int | np.ndarray, shape
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u[:, 1])
 
 
-# --- usv_mj.world.World and usv_mj.sensors.Sensors ----------------------------------------------
+# --- usv_mj.sim.world.World and usv_mj.sim.sensors.Sensors ----------------------------------------------
 
 def generalized_acceleration(self, x, y, theta, x_dot, y_dot, theta_dot, shaft):
     """Joint accelerations (x_ddot, y_ddot, theta_ddot), each (B, V), from Fossen's nu_dot.

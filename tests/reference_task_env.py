@@ -21,14 +21,14 @@ from usv_mj.colregs.compliance import (
 )
 from usv_mj.colregs.encounter import encounter_name
 from usv_mj.colregs.recorder import EncounterRecord
-from usv_mj.randomization import RandomizationConfig
+from usv_mj.sim.randomization import RandomizationConfig
 from usv_mj.tasks import rewards as production_rewards
 from usv_mj.tasks.core import MaritimeEnv, StepResult
 from usv_mj.tasks.geometry import circle_clearance, hulls_overlap, polygon_clearance, to_body
 from usv_mj.tasks.perception import Perception, ground_velocity, nearest_obstacles
 from usv_mj.tasks.rewards import RewardConfig
 from usv_mj.traffic import Archetype, hull_max_speed
-from usv_mj.trg import attention_adjacency, build_trg
+from usv_mj.tasks.trg import attention_adjacency, build_trg
 
 
 # --- usv_mj/tasks/observations.py ----------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.colregs import Encounter, EncounterTracker, cpa, true_bearing
 from usv_mj.colregs.encounter import encounter_geometry, past_and_clear, risk_of_collision
 from usv_mj.colregs.geometry import relative_bearing, target_range

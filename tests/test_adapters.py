@@ -9,7 +9,8 @@ from rsl_rl.runners import OnPolicyRunner
 from usv_mj.envs import MaritimeVectorEnv, RslRlVecEnv
 from usv_mj.envs.rsl_rl import OBS_GROUPS, STRUCTURED_GROUPS
 from usv_mj.scenarios import generate
-from usv_mj.tasks import load, task_config
+from usv_mj.envs import load
+from usv_mj.tasks import task_config
 
 TASK = "open_ocean"
 SEED = 5

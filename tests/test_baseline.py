@@ -17,7 +17,7 @@ from usv_mj.colregs import Verdict
 from usv_mj.control import BaselineConfig, BaselineController, aggregate, los_course, run_episodes, wilson_interval
 from usv_mj.frames import wrap_pi
 from usv_mj.scenarios import EgoSpec, MapSpec, ScenarioSpec, TrafficSpec
-from usv_mj.tasks.config import task_config
+from usv_mj.tasks.registry import task_config
 from usv_mj.tasks.core import MaritimeEnv
 
 START, GOAL = (100.0, 500.0), (440.0, 500.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from usv_mj.cli import main
-from usv_mj.deployment import Deployment, DeploymentConfig, collision_risk
+from usv_mj.control.deployment import Deployment, DeploymentConfig, collision_risk
 from usv_mj.scenarios import generate
 from usv_mj.tasks import MaritimeEnv, task_config
 from usv_mj.tasks.perception import Perception

@@ -25,7 +25,7 @@ from usv_mj.tasks.geometry import (
     polygon_distance,
 )
 from usv_mj.tasks.perception import nearest_obstacles
-from usv_mj.trg import TRGConfig, build_trg
+from usv_mj.tasks.trg import TRGConfig, build_trg
 
 CLOSE = dict(rtol=1e-12, atol=0.0)
 

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from usv_mj.currents import CurrentConfig
-from usv_mj.hydrodynamics import (
+from usv_mj.sim.currents import CurrentConfig
+from usv_mj.sim.hydrodynamics import (
     HullArrays,
     body_acceleration,
     coriolis_added_mass,
@@ -14,7 +14,7 @@ from usv_mj.hydrodynamics import (
     hoerner_drag_coefficient,
 )
 from usv_mj.vessels import get_vessel
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.world import World, WorldConfig
 
 
 def hull_of(name="otter", num_sims=1):

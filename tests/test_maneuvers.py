@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from usv_mj.cli import main
-from usv_mj.maneuvers import TrialSpec, run_trial
+from usv_mj.sim.maneuvers import TrialSpec, run_trial
 from usv_mj.vessels import get_vessel
 
 KEYS = {

@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 import reference_hydrodynamics as ref
 
-from usv_mj import frames, hydrodynamics, rng
-from usv_mj.currents import CurrentConfig, CurrentField
-from usv_mj.hydrodynamics import HullArrays
-from usv_mj.sensors import SensorConfig, Sensors
+from usv_mj import frames
+from usv_mj.sim import hydrodynamics, rng
+from usv_mj.sim.currents import CurrentConfig, CurrentField
+from usv_mj.sim.hydrodynamics import HullArrays
+from usv_mj.sim.sensors import SensorConfig, Sensors
 from usv_mj.vessels import VESSEL_NAMES, get_vessel
-from usv_mj.weather import Weather, WeatherConfig
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.weather import Weather, WeatherConfig
+from usv_mj.sim.world import World, WorldConfig
 
 RTOL = 1e-12
 NUM_SIMS = 64

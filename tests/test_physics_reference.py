@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from reference_fossen import integrate
-from usv_mj.currents import CurrentConfig
+from usv_mj.sim.currents import CurrentConfig
 from usv_mj.vessels import get_vessel
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.world import World, WorldConfig
 
 # Open-loop schedule: (start time s, port shaft rad/s, starboard shaft rad/s); reverse thrust included.
 SCHEDULE = [(0.0, 80.0, 80.0), (30.0, 100.0, 40.0), (60.0, 30.0, 100.0), (90.0, -60.0, 95.0)]
@@ -53,7 +53,7 @@ def test_matches_independent_fossen_integration(vessel_name, current):
 
 def test_substep_is_second_order():
     # Halving the sub-step divides the error by ~4 (second order); a first-order Euler step would give ~2.
-    from usv_mj.model import PhysicsConfig
+    from usv_mj.sim.model import PhysicsConfig
 
     vessel = get_vessel("otter")
     _, states = integrate(vessel, command, 60.0, times=np.array([60.0]), breakpoints=[s[0] for s in SCHEDULE])

@@ -28,7 +28,7 @@ from eval.render import (  # noqa: E402
 from eval.render_scene import OBSTACLE_HEIGHT, PARK_DISTANCE, prism_mesh, qpos_at, triangulate  # noqa: E402
 from usv_mj.cli import main  # noqa: E402
 from usv_mj.colregs import Encounter  # noqa: E402
-from usv_mj.episode import EpisodeRecord  # noqa: E402
+from usv_mj.tasks.episode import EpisodeRecord  # noqa: E402
 
 STEPS, DT = 20, 0.1
 SHIELD_STEPS = slice(8, 13)

@@ -18,7 +18,7 @@ from usv_mj.shield.predictive import (
     turn_integrals,
 )
 from usv_mj.vessels import get_vessel
-from usv_mj.world import World
+from usv_mj.sim.world import World
 
 
 def rotation(theta):

@@ -1,6 +1,6 @@
 """The vessel CBF shield (paper §3.6): control-affine model from the hull, and the shield in the full simulation.
 
-Closed-loop scenarios run :class:`usv_mj.world.World` at 10 Hz with the shield on the true state (env 0), on the
+Closed-loop scenarios run :class:`usv_mj.sim.world.World` at 10 Hz with the shield on the true state (env 0), on the
 noisy, delayed observation (env 1, paper Table 2 noise and 50-200 ms latency) and without the shield (env 2).
 """
 
@@ -22,7 +22,7 @@ from usv_mj.shield.affine import (
 from usv_mj.shield.barriers import nearest_point_on_polygon, points_in_polygon
 from usv_mj.shield.vessel import KIND_CIRCLE, KIND_VESSEL, VesselShield, VesselShieldConfig
 from usv_mj.vessels import action_to_shaft_speeds, get_vessel
-from usv_mj.world import World
+from usv_mj.sim.world import World
 
 FULL_AHEAD = np.array([0.0, 1.0])
 

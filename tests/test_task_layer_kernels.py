@@ -32,7 +32,7 @@ from usv_mj.traffic import (
     ground_velocity,
     intercept_course,
 )
-from usv_mj.trg import attention_adjacency
+from usv_mj.tasks.trg import attention_adjacency
 
 RTOL, ATOL = 1e-12, 1e-9
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from dm_control.rl import control
 
-from usv_mj.tasks import ALL_TASKS, TASK_NAMES, get_config, load, register, registry, task_config
+from usv_mj.envs import load
+from usv_mj.tasks import ALL_TASKS, register, task_config, unregister
+from usv_mj.tasks.config import BUILTIN_TASKS
 
 TERMS = {"progress", "safety", "colregs", "smooth"}
 STEPS = 15
@@ -43,7 +45,7 @@ def check_observation(observation, observation_spec) -> None:
 
 
 def test_registry_holds_every_task():
-    assert tuple(ALL_TASKS) == TASK_NAMES
+    assert tuple(ALL_TASKS)[:len(BUILTIN_TASKS)] == tuple(c.name for c in BUILTIN_TASKS)
 
 
 @pytest.mark.parametrize("name", tuple(ALL_TASKS))
@@ -126,10 +128,29 @@ def test_registry_refuses_duplicates_and_hands_out_copies():
     register("test_short_port", task_config("port", time_limit_s=5.0))
     try:
         assert "test_short_port" in ALL_TASKS  # a live view
-        config = get_config("test_short_port")
+        config = task_config("test_short_port")
         assert config.name == "test_short_port" and config.time_limit_s == 5.0
-        assert config is not get_config("test_short_port") and config == get_config("test_short_port")
-        assert config.reward is not get_config("test_short_port").reward
-        assert dataclasses.replace(config, name="port") == get_config("port", time_limit_s=5.0)
+        assert config is not task_config("test_short_port") and config == task_config("test_short_port")
+        assert config.reward is not task_config("test_short_port").reward
+        assert dataclasses.replace(config, name="port") == task_config("port", time_limit_s=5.0)
     finally:
-        del registry._REGISTRY["test_short_port"]
+        unregister("test_short_port")
+
+
+def test_a_registered_task_runs_from_the_cli(tmp_path, capsys):
+    """A task added with register() is a valid --task of `simulate` (the CLI reads the one registry)."""
+    import json
+
+    from usv_mj.cli import main
+
+    register("test_cli_port", task_config("port", time_limit_s=3.0))
+    try:
+        code = main(["simulate", "--task", "test_cli_port", "--episodes", "1", "--num-envs", "1", "--json",
+                     "--out", str(tmp_path / "run")])
+        assert code == 0
+        report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        assert report["episodes"] == 1
+        config = json.loads((tmp_path / "run" / "config.json").read_text())
+        assert config["task"] == "test_cli_port" and config["task_config"]["time_limit_s"] == 3.0
+    finally:
+        unregister("test_cli_port")

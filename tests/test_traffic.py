@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from usv_mj.colregs import ColregsConfig, Encounter, relative_bearing
-from usv_mj.currents import CurrentConfig
+from usv_mj.sim.currents import CurrentConfig
 from usv_mj.frames import wrap_pi
-from usv_mj.model import PhysicsConfig
+from usv_mj.sim.model import PhysicsConfig
 from usv_mj.traffic import (
     Archetype,
     Autopilot,
@@ -27,7 +27,7 @@ from usv_mj.traffic import (
     sample_aggressiveness,
 )
 from usv_mj.vessels import get_vessel
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.world import World, WorldConfig
 
 # ------------------------------------------------------------------------------------------------------------
 # Autopilot.

@@ -1,4 +1,4 @@
-"""Tests of the batched Tactical Relational Graph (usv_mj.trg, paper §3.4.1) on hand-built scenes."""
+"""Tests of the batched Tactical Relational Graph (usv_mj.tasks.trg, paper §3.4.1) on hand-built scenes."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from usv_mj.colregs import Encounter
-from usv_mj.trg import (
+from usv_mj.tasks.trg import (
     EDGE_KINDS,
     TRGConfig,
     EdgeKind,

@@ -7,13 +7,13 @@ import sys
 import numpy as np
 import pytest
 
-from usv_mj.currents import CurrentConfig, CurrentField
-from usv_mj.model import PhysicsConfig
-from usv_mj.randomization import RandomizationConfig
-from usv_mj.sensors import SensorConfig
+from usv_mj.sim.currents import CurrentConfig, CurrentField
+from usv_mj.sim.model import PhysicsConfig
+from usv_mj.sim.randomization import RandomizationConfig
+from usv_mj.sim.sensors import SensorConfig
 from usv_mj.vessels import get_vessel
-from usv_mj.weather import WeatherConfig
-from usv_mj.world import PhysicsError, World, WorldConfig
+from usv_mj.sim.weather import WeatherConfig
+from usv_mj.sim.world import PhysicsError, World, WorldConfig
 
 RICH = WorldConfig(
     current=CurrentConfig(speed=0.4, direction_deg=200.0, shear=0.002, eddies=((50.0, 20.0, 40.0, 0.3),),
@@ -164,8 +164,8 @@ def test_wind_pushes_a_stopped_vessel_downwind():
 def test_memory_of_1024_sims_under_1_gib():
     code = (
         "import resource, numpy as np\n"
-        "from usv_mj.world import World, WorldConfig\n"
-        "from usv_mj.randomization import RandomizationConfig\n"
+        "from usv_mj.sim.world import World, WorldConfig\n"
+        "from usv_mj.sim.randomization import RandomizationConfig\n"
         "from usv_mj.vessels import get_vessel\n"
         "w = World([get_vessel('otter')], num_sims=1024, config=WorldConfig(randomization=RandomizationConfig.standard()))\n"
         "for _ in range(10): w.step(action=np.full((1024, 1, 2), 0.5)); w.observe()\n"

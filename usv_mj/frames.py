@@ -98,7 +98,7 @@ def ned_velocity_from_speed_course(speed: np.ndarray, course: np.ndarray) -> np.
 
 
 # --------------------------------------------------------------------------------------------------
-# Compiled conversions of the batched core (usv_mj.world): MuJoCo's joint state to planar work arrays
+# Compiled conversions of the batched core (usv_mj.sim.world): MuJoCo's joint state to planar work arrays
 # (k, B, V) and on to the body frame.
 @njit
 def joint_state(qpos, qvel, act, state, shaft):

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_mj.controllers import CONTROLLERS, make_controller
-from usv_mj.deployment import DeploymentConfig, run_deployment
+from usv_mj.control.controllers import CONTROLLERS, make_controller
+from usv_mj.control.deployment import DeploymentConfig, run_deployment
 from usv_mj.runs import create_run_dir, to_jsonable, versions, write_json
 from usv_mj.shield.config import BARRIERS, VesselShieldConfig
-from usv_mj.tasks import TASK_NAMES, task_config
+from usv_mj.tasks import ALL_TASKS, task_config
 
 SUITES = {"edge_cases": "edge_case"}
 
@@ -38,7 +38,7 @@ def register(subparsers) -> None:
     sim = subparsers.add_parser("simulate", help="run a controller on a task: per-episode metrics and plots",
                                 description="Run seeded episodes of a task with a controller (Algorithm 2 loop, "
                                             "shield optional) and write a run folder.")
-    sim.add_argument("--task", required=True, choices=TASK_NAMES)
+    sim.add_argument("--task", required=True, choices=list(ALL_TASKS))
     sim.add_argument("--shield", choices=("on", "off"), default="off")
     sim.add_argument("--record", action="store_true", help="save every episode as .npz (for usv-mj render)")
     _common(sim)
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
                                description="Edge-case evaluation (paper §5.9, Table 11): collision rate, minimum "
                                            "distances, shield interventions, infeasibility, mission outcomes; videos "
                                            "of the worst episodes.")
-    ev.add_argument("--suite", required=True, choices=sorted(SUITES) + list(TASK_NAMES))
+    ev.add_argument("--suite", required=True, choices=sorted(SUITES) + list(ALL_TASKS))
     ev.add_argument("--shield", choices=("on", "off"), default="on")
     ev.add_argument("--barrier", choices=BARRIERS, default="predictive",
                     help="shield barrier: predictive look-ahead (default) or the position HOCBF")

@@ -1,4 +1,4 @@
-"""``usv-mj maneuver``: standard manoeuvring trials for any bundled vessel (see usv_mj.maneuvers)."""
+"""``usv-mj maneuver``: standard manoeuvring trials for any bundled vessel (see usv_mj.sim.maneuvers)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from usv_mj.maneuvers import TRIALS, TrialSpec, run_trial, write_trajectory_csv
+from usv_mj.sim.maneuvers import TRIALS, TrialSpec, run_trial, write_trajectory_csv
 from usv_mj.runs import create_run_dir, to_jsonable, versions, write_json
 from usv_mj.vessels import VESSEL_NAMES, get_vessel
 

@@ -23,7 +23,7 @@ def run_episodes(task_name: str, episodes: int, seed: int, num_envs: int = 32, c
     episode ends. Deterministic for a given (task, episodes, seed, num_envs, config).
 
     Args:
-        task_name: One of :data:`usv_mj.tasks.config.TASK_NAMES`.
+        task_name: One of :data:`usv_mj.tasks.ALL_TASKS`.
         episodes: How many episodes, >= 1.
         seed: Seed of the scenarios, domain randomisation, sensors and traffic.
         num_envs: B.
@@ -36,7 +36,7 @@ def run_episodes(task_name: str, episodes: int, seed: int, num_envs: int = 32, c
         The metric dicts of :meth:`MaritimeEnv.step` (plus ``"task"``), in the order the episodes ended (ties
         by sim index).
     """
-    from usv_mj.tasks.config import task_config
+    from usv_mj.tasks.registry import task_config
     from usv_mj.tasks.core import MaritimeEnv
 
     if not (isinstance(episodes, int) and episodes >= 1):

@@ -1,9 +1,10 @@
-"""Batched adapters over the one core, :class:`usv_mj.tasks.MaritimeEnv` (the dm_control one is ``usv_mj.tasks.load``).
+"""The adapters over the one core, :class:`usv_mj.tasks.MaritimeEnv`; none has logic of its own.
 
+* :func:`~usv_mj.envs.dm_control.load`: a dm_control ``Environment`` (B = 1) of a registered task.
 * :class:`~usv_mj.envs.rsl_rl.RslRlVecEnv`: rsl-rl 5.5.1 ``VecEnv`` (torch tensors, TensorDict observation groups).
 * :class:`~usv_mj.envs.gymnasium.MaritimeVectorEnv`: Gymnasium ``VectorEnv`` (numpy, ``SAME_STEP`` autoreset).
 
-Imported lazily, so ``import usv_mj.envs`` pulls in neither torch nor gymnasium.
+Imported lazily, so ``import usv_mj.envs`` pulls in neither torch, gymnasium nor dm_control.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_LAZY = {"RslRlVecEnv": "usv_mj.envs.rsl_rl", "MaritimeVectorEnv": "usv_mj.envs.gymnasium"}
+_LAZY = {"load": "usv_mj.envs.dm_control", "RslRlVecEnv": "usv_mj.envs.rsl_rl", "MaritimeVectorEnv": "usv_mj.envs.gymnasium"}
 
 __all__ = list(_LAZY)
 

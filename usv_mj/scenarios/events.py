@@ -90,7 +90,7 @@ class CurrentSurge:
     duration_s: float
     """Duration, s in (0, 1e5]."""
     speed: float
-    """Surge current speed, m/s in [0, 5] (the range of :class:`~usv_mj.currents.CurrentConfig`)."""
+    """Surge current speed, m/s in [0, 5] (the range of :class:`~usv_mj.sim.currents.CurrentConfig`)."""
     direction_deg: float
     """Direction the surge flows toward, deg clockwise from north in [0, 360)."""
 

@@ -29,7 +29,7 @@ import time
 import numpy as np
 from scipy import ndimage
 
-from usv_mj.currents import CurrentConfig
+from usv_mj.sim.currents import CurrentConfig
 from usv_mj.planning import OccupancyGrid, OccupancyGridConfig, PlanningError, theta_star
 from usv_mj.scenarios.coastline import edge_start_goal, port_map, scatter_obstacles
 from usv_mj.scenarios.distributions import (
@@ -51,8 +51,8 @@ from usv_mj.scenarios.placement import MAX_ATTEMPTS, OVERTAKING_SPEED_FRACTION, 
 from usv_mj.scenarios.raster import build_grid
 from usv_mj.scenarios.spec import EgoSpec, MapSpec, ScenarioSpec, TrafficSpec
 from usv_mj.scenarios.validation import vessel_dimensions
-from usv_mj.sensors import SensorConfig
-from usv_mj.weather import WeatherConfig
+from usv_mj.sim.sensors import SensorConfig
+from usv_mj.sim.weather import WeatherConfig
 
 #: Why a map attempt was discarded.
 REJECTION_REASONS = ("channel", "planning", "traffic", "edge_case", "sanity")

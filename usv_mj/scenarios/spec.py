@@ -24,15 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from usv_mj.currents import CurrentConfig
+from usv_mj.sim.currents import CurrentConfig
 from usv_mj.planning import OccupancyGrid, OccupancyGridConfig
 from usv_mj.scenarios import validation as check
 from usv_mj.scenarios.events import Event, event_from_dict, event_to_dict
 from usv_mj.scenarios.raster import build_grid
 from usv_mj.scenarios.validation import vessel_dimensions
-from usv_mj.sensors import SensorConfig
+from usv_mj.sim.sensors import SensorConfig
 from usv_mj.vessels import VESSEL_NAMES
-from usv_mj.weather import WeatherConfig
+from usv_mj.sim.weather import WeatherConfig
 
 #: Value of the ``"format"`` key of a scenario file, and its version.
 FORMAT = "usv-mj.scenario"

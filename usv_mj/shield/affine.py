@@ -8,7 +8,7 @@ State ``x = [north, east, psi, u, v, r]`` (NED pose, FRD body velocity over grou
     g(x) = [0 ;  M^-1 B_u]
 
 with every term of Fossen's 3-DOF model in relative velocity ``nu_r = nu - nu_c`` (Fossen 2021, eq. 6.111 and
-Property 8.1; the very :func:`usv_mj.hydrodynamics.acceleration_components` the simulator integrates): rigid-body
+Property 8.1; the very :func:`usv_mj.sim.hydrodynamics.acceleration_components` the simulator integrates): rigid-body
 Coriolis in the angular-velocity form (eq. 3.63), added-mass Coriolis with the Munk moment (eq. 6.51), linear and
 quadratic damping, strip-theory cross-flow drag (eq. 6.130). The current enters through ``nu_r`` when an
 observed or estimated current is given, else it is zero. Wind is an unknown disturbance and left out.
@@ -51,7 +51,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj.hydrodynamics import HullArrays, acceleration_components
+from usv_mj.sim.hydrodynamics import HullArrays, acceleration_components
 
 STATE_NAMES = ("north", "east", "psi", "u", "v", "r")
 _INIT_FIELDS = tuple(f.name for f in dataclasses.fields(HullArrays) if f.init)

@@ -56,7 +56,7 @@ import time
 
 import numpy as np
 
-from usv_mj.hydrodynamics import HullArrays
+from usv_mj.sim.hydrodynamics import HullArrays
 from usv_mj.shield.affine import (
     allocation_piece,
     ego_hull,

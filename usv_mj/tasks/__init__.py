@@ -1,13 +1,11 @@
-"""Tasks: scenario episodes as a batched core (:class:`MaritimeEnv`) and its adapters.
+"""Tasks: scenario episodes as a batched core (:class:`MaritimeEnv`) and the one task registry.
 
-``load(name)`` returns a dm_control environment of a registered task, like ``dm_control.suite.load``.
+The adapters over the core (dm_control, rsl-rl, Gymnasium) are in :mod:`usv_mj.envs`; ``usv_mj.envs.load(name)``
+returns a dm_control environment of a registered task, like ``dm_control.suite.load``.
 """
 
-from usv_mj.tasks.config import TASK_NAMES, TaskConfig, task_config
+from usv_mj.tasks.config import TaskConfig
 from usv_mj.tasks.core import OUTCOMES, MaritimeEnv, StepResult
-from usv_mj.tasks.registry import ALL_TASKS, get_config, load, register
+from usv_mj.tasks.registry import ALL_TASKS, register, task_config, unregister
 
-__all__ = [
-    "ALL_TASKS", "OUTCOMES", "TASK_NAMES", "MaritimeEnv", "StepResult", "TaskConfig", "get_config", "load", "register",
-    "task_config",
-]
+__all__ = ["ALL_TASKS", "OUTCOMES", "MaritimeEnv", "StepResult", "TaskConfig", "register", "task_config", "unregister"]

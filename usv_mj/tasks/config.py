@@ -1,14 +1,14 @@
-"""Task configuration and the task registry (dm_control-suite style: one name, one config)."""
+"""Task configuration: one :class:`TaskConfig` per task, and the built-in tasks (the registry holds them)."""
 
 from __future__ import annotations
 
 import dataclasses
 
 from usv_mj.colregs import ColregsConfig
-from usv_mj.model import PhysicsConfig
-from usv_mj.randomization import RandomizationConfig
+from usv_mj.sim.model import PhysicsConfig
+from usv_mj.sim.randomization import RandomizationConfig
 from usv_mj.tasks.rewards import RewardConfig
-from usv_mj.trg import TRGConfig
+from usv_mj.tasks.trg import TRGConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,23 +55,14 @@ class TaskConfig:
         return dataclasses.replace(self, **changes)
 
 
-_TASKS = {
-    "open_ocean": TaskConfig("open_ocean", "fleet_a"),
-    "port": TaskConfig("port", "fleet_b"),
-    "adversarial": TaskConfig("adversarial", "fleet_c"),
-    "heavy": TaskConfig("heavy", "task_heavy", waypoint_radius_m=10.0, time_limit_s=400.0),
-    "all_aggressive": TaskConfig("all_aggressive", "task_all_aggressive"),
-    "edge_case": TaskConfig("edge_case", "edge_cases"),
-    "mixed": TaskConfig("mixed", "mixed"),
-    "crossing": TaskConfig("crossing", "crossing", max_traffic=2),
-}
-
-#: Names of the registered tasks.
-TASK_NAMES = tuple(_TASKS)
-
-
-def task_config(name: str, **overrides) -> TaskConfig:
-    """A fresh config of a registered task, with optional field overrides."""
-    if name not in _TASKS:
-        raise ValueError(f"Task {name!r} not found. Available tasks: {', '.join(TASK_NAMES)}")
-    return _TASKS[name].replace(**overrides) if overrides else _TASKS[name]
+BUILTIN_TASKS = (
+    TaskConfig("open_ocean", "fleet_a"),
+    TaskConfig("port", "fleet_b"),
+    TaskConfig("adversarial", "fleet_c"),
+    TaskConfig("heavy", "task_heavy", waypoint_radius_m=10.0, time_limit_s=400.0),
+    TaskConfig("all_aggressive", "task_all_aggressive"),
+    TaskConfig("edge_case", "edge_cases"),
+    TaskConfig("mixed", "mixed"),
+    TaskConfig("crossing", "crossing", max_traffic=2),
+)
+"""The tasks :mod:`usv_mj.tasks.registry` registers at import (Table 4's fleets, the held-out tasks, the suites)."""

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.colregs import ComplianceRecorder, EncounterTracker
 from usv_mj.scenarios import ScenarioSpec, generate
 from usv_mj.tasks import rewards
@@ -30,9 +30,9 @@ from usv_mj.tasks.perception import Perception, nearest_obstacles
 from usv_mj.tasks.recorder import EpisodeBuffer
 from usv_mj.tasks.scene import SceneArrays, assign_rows, padded_sizes, scene_arrays
 from usv_mj.traffic import Archetype, TrafficController, ground_velocity, hull_max_speed
-from usv_mj.trg import attention_adjacency, build_trg
+from usv_mj.tasks.trg import attention_adjacency, build_trg
 from usv_mj.vessels import get_vessel
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.world import World, WorldConfig
 
 OUTCOMES = ("running", "success", "collision", "timeout", "out_of_bounds", "aborted")
 
@@ -58,8 +58,8 @@ class MaritimeEnv:
       scenarios: fixed scenarios to replay instead of generating (sim b plays ``scenarios[(b + B e) % n]`` in
         its episode e); a saved scenario replays bit-identically.
       auto_reset: reset finished sims inside :meth:`step` (rsl-rl, Gymnasium); off for dm_control.
-      record: keep an :class:`~usv_mj.episode.EpisodeRecord` of every finished episode in ``records``.
-      sim_ids: global sim indices (see :class:`~usv_mj.world.World`): a one-sim env with ``sim_ids=[k]`` plays
+      record: keep an :class:`~usv_mj.tasks.episode.EpisodeRecord` of every finished episode in ``records``.
+      sim_ids: global sim indices (see :class:`~usv_mj.sim.world.World`): a one-sim env with ``sim_ids=[k]`` plays
         exactly what sim k of a larger batch plays.
     """
 

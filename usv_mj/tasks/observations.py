@@ -10,7 +10,7 @@
   diameter) / 100 m, kind one-hot (ego, vessel, obstacle), tcpa / 120 s clipped to [-1, 1] (1 when not
   closing), dcpa / 1 km clipped at 1, the ego-view encounter one-hot (6 codes). Invalid slots are zero.
 * ``entity_mask`` (B, N) bool: which tokens hold an entity; ``adjacency`` (B, N, N) bool: the TRG adjacency
-  with self-loops on empty slots (:func:`usv_mj.trg.attention_adjacency`), the graph-gated attention mask of §3.4.2.
+  with self-loops on empty slots (:func:`usv_mj.tasks.trg.attention_adjacency`), the graph-gated attention mask of §3.4.2.
 * ``z_dyn`` (B, 8): the dynamics vector of §3.5.2: log of the ego's domain-randomisation factors (mass,
   inertia, added mass, damping, thrust gain, actuator lag; 0 without randomisation), its length / 16 m and top
   speed / 10 m/s.
@@ -27,7 +27,7 @@ import numpy as np
 
 from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS
 from usv_mj.jit import njit
-from usv_mj.randomization import RandomizationConfig
+from usv_mj.sim.randomization import RandomizationConfig
 from usv_mj.traffic import hull_max_speed
 
 ENTITY_FEATURES = 16

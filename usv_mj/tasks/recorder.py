@@ -1,10 +1,10 @@
-"""Per-sim step buffers that turn finished episodes into :class:`~usv_mj.episode.EpisodeRecord` files."""
+"""Per-sim step buffers that turn finished episodes into :class:`~usv_mj.tasks.episode.EpisodeRecord` files."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from usv_mj.episode import EpisodeRecord
+from usv_mj.tasks.episode import EpisodeRecord
 
 
 class EpisodeBuffer:

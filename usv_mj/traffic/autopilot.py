@@ -26,7 +26,7 @@ crab angle of a current or wind), falling back to ψ below ``cog_min_speed_fract
 (:func:`usv_mj.vessels.froude_scaled`): at equal Froude number their times scale with s = sqrt(L / L_ref),
 L_ref = 2 m (the Otter), and their normalised action has the same effect. The gains are given for the
 Otter; a vessel of length L uses k_p unchanged, k_d · s (s) and k_i / s (1/s), which makes every Froude-scaled
-hull respond exactly like the Otter in time t / s (the same scaling as :mod:`usv_mj.maneuvers`).
+hull respond exactly like the Otter in time t / s (the same scaling as :mod:`usv_mj.sim.maneuvers`).
 
 **Anti-windup.** Conditional integration (clamping): an integrator holds while its loop's output is saturated
 and the error would drive it further into saturation; the heading integrator also only runs within
@@ -39,7 +39,7 @@ tests/test_traffic.py): a 60° heading step together with a speed step 0.6 → 0
 settles to within 2° in 4.5 s · s (Otter 4.5 s, workboat 11.1 s, usv16 12.8 s, ferry 18.2 s) with an overshoot
 of 1.1°, and the surge speed is within 3 % of the target after 3.6 s · s. The default gains are a compromise
 measured on the Otter: higher yaw-rate damping (k_d > 6 s) makes it chatter on the 50-200 ms delayed
-observation of :class:`usv_mj.sensors.Sensors`. Note that the catalogue's hulls are directionally unstable at
+observation of :class:`usv_mj.sim.sensors.Sensors`. Note that the catalogue's hulls are directionally unstable at
 speed (the Otter at 0.8 u_max and δ = 0 falls into a 10°/s turn after a small yaw disturbance), which the
 heading loop must stabilise; the Task_Heavy ``heavy`` hull (3x inertia at the same length, 0.5 s shaft lag) is
 not Froude-similar and falls into a limit cycle with these gains: it needs about k_p = 12, k_d = 20 s
@@ -155,7 +155,7 @@ class Autopilot:
 
     @classmethod
     def from_world(cls, world, config: AutopilotConfig | None = None) -> Autopilot:
-        """An autopilot for every vessel slot of ``world`` (a :class:`usv_mj.world.World`), its hulls included."""
+        """An autopilot for every vessel slot of ``world`` (a :class:`usv_mj.sim.world.World`), its hulls included."""
         return cls(world.hull.length, hull_max_speed(world.hull), config, world.control_dt)
 
     @property
@@ -301,7 +301,7 @@ def settling_figures(classes=("otter", "usv16", "workboat", "ferry"), step_deg: 
         the Froude time scale (``*_scaled``), and ``final_speed_error`` (fraction of the target).
     """
     from usv_mj.vessels import get_vessel
-    from usv_mj.world import World
+    from usv_mj.sim.world import World
 
     vessels = [get_vessel(name) for name in classes]
     world = World(vessels)

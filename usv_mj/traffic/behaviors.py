@@ -19,7 +19,7 @@ probability (Table 4: Beta(2, 5), :func:`sample_aggressiveness`). Each control s
   ``stand_on_action_range_m`` > 0 it takes the action of Rule 17(b) (the largest starboard alteration, never
   to port, Rule 17(c)) once the ego is that close and still on a collision course.
 * **aggressive**: at the start of every give-way encounter it violates with probability = aggressiveness
-  (one draw per encounter from :mod:`usv_mj.rng`, so a sim's draws do not depend on the batch size). A
+  (one draw per encounter from :mod:`usv_mj.sim.rng`, so a sim's draws do not depend on the batch size). A
   violating vessel, with ``violation="hold"``, holds its route course and speed (it fails Rules 8, 14-16:
   it behaves as if it were the stand-on vessel); with ``violation="toward"`` it turns towards the ego's
   bearing instead. Otherwise, and whenever it is stand-on, it behaves as compliant.
@@ -42,7 +42,7 @@ import enum
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.colregs import ColregsConfig, Encounter, EncounterTracker, true_bearing
 from usv_mj.colregs.config import check_range
 from usv_mj.frames import wrap_pi
@@ -141,7 +141,7 @@ def sample_aggressiveness(seed: int, sim_ids, num_vessels: int, episode=0, a: in
     """Aggressiveness probabilities ~ Beta(a, b) (Table 4: Beta(2, 5)), (len(sim_ids), num_vessels).
 
     Exact for integer a, b: the a-th smallest of a + b - 1 uniforms is Beta(a, b) distributed (order
-    statistics); the uniforms come from :mod:`usv_mj.rng`, so a sim's draws do not depend on the batch.
+    statistics); the uniforms come from :mod:`usv_mj.sim.rng`, so a sim's draws do not depend on the batch.
     """
     if not (isinstance(a, int) and isinstance(b, int) and a >= 1 and b >= 1):
         raise ValueError(f"sample_aggressiveness: a = {a!r} and b = {b!r} must be positive integers")

@@ -38,7 +38,7 @@ class TrafficController:
     def from_world(cls, world, archetype, aggressiveness, course, speed,
                    behavior_config: BehaviorConfig | None = None, autopilot_config: AutopilotConfig | None = None,
                    seed: int | None = None, ego_index: int = 0) -> TrafficController:
-        """A controller for every vessel slot of ``world`` (:class:`usv_mj.world.World`).
+        """A controller for every vessel slot of ``world`` (:class:`usv_mj.sim.world.World`).
 
         Args:
             world: Supplies hull lengths and top speeds, the control step, the sim ids and (by default) the seed.

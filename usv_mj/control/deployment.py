@@ -139,7 +139,7 @@ def run_deployment(task: str, episodes: int, seed: int, controller_factory: Call
       task: a registered task name.
       controller_factory: ``factory(env) -> controller`` with ``controller(env) -> (B, 2)`` proposals.
       config: shield and risk settings (default: shield on).
-      record: also return the :class:`~usv_mj.episode.EpisodeRecord` of each counted episode.
+      record: also return the :class:`~usv_mj.tasks.episode.EpisodeRecord` of each counted episode.
       progress: called as ``progress(done, episodes)`` when counted episodes end.
 
     Returns:

@@ -26,12 +26,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from usv_mj.currents import CurrentConfig
-from usv_mj.model import PhysicsConfig
-from usv_mj.sensors import SensorConfig
+from usv_mj.sim.currents import CurrentConfig
+from usv_mj.sim.model import PhysicsConfig
+from usv_mj.sim.sensors import SensorConfig
 from usv_mj.vessels.allocation import action_to_shaft_speeds
 from usv_mj.vessels.params import VesselParams
-from usv_mj.world import World, WorldConfig
+from usv_mj.sim.world import World, WorldConfig
 
 TRIALS = ("speed", "turning", "zigzag", "drift")
 #: Default durations of the Otter (s); other vessels scale them by sqrt(L / 2 m).

@@ -10,7 +10,7 @@ No reward, observation or termination logic lives here; everything comes from th
   ``before_step`` hands it the action, ``get_termination`` returns discount 0.0 on a terminal state and 1.0 on
   the core's time-limit truncation, ``get_observation`` returns the observation groups of sim 0 as float64.
 
-Usually built through :func:`usv_mj.tasks.load`.
+Usually built through :func:`load`.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from dm_env import specs
 
 from usv_mj.scenarios import ScenarioSpec
 from usv_mj.tasks.config import TaskConfig
+from usv_mj.tasks.registry import task_config
 from usv_mj.tasks.core import MaritimeEnv, StepResult
 
 
@@ -132,3 +133,25 @@ def make_environment(config: TaskConfig, seed: int = 0, scenarios: Sequence[Scen
     """A dm_control environment of ``config`` (``environment_kwargs`` go to ``control.Environment``)."""
     physics = MaritimePhysics(config, seed=seed, scenarios=scenarios, record=record, sim_id=sim_id)
     return control.Environment(physics, MaritimeTask(), **environment_kwargs)
+
+
+_CORE_KWARGS = ("scenarios", "record", "sim_id")
+"""``task_kwargs`` keys of :func:`load` that go to the core rather than override a :class:`TaskConfig` field."""
+
+
+def load(name: str, seed: int = 0, task_kwargs: dict[str, Any] | None = None,
+         environment_kwargs: dict[str, Any] | None = None) -> control.Environment:
+    """A dm_control environment of the registered task ``name`` (``dm_control.suite.load`` style).
+
+    Args:
+      name: a registered task (:data:`usv_mj.tasks.ALL_TASKS`).
+      seed: seed of the scenarios, the domain randomisation, the sensors and the traffic.
+      task_kwargs: :class:`TaskConfig` field overrides (e.g. ``time_limit_s``), plus optionally ``scenarios``
+        (fixed scenarios to replay), ``record`` and ``sim_id`` for the core.
+      environment_kwargs: keyword arguments of ``control.Environment`` (e.g. ``time_limit``,
+        ``flat_observation``).
+    """
+    overrides = dict(task_kwargs or {})
+    core_kwargs = {k: overrides.pop(k) for k in _CORE_KWARGS if k in overrides}
+    config = task_config(name, **overrides)
+    return make_environment(config, seed=seed, **core_kwargs, **(environment_kwargs or {}))

@@ -3,7 +3,7 @@
 One control step (``PhysicsConfig.control_timestep``, 0.1 s by default) holds ``substeps`` physics
 sub-steps (0.01 s each). Before every sub-step the core recomputes, in compiled loops over all (B, V)
 vessels (:mod:`usv_mj.jit`, into preallocated work arrays), Fossen's body acceleration nu_dot
-(:mod:`usv_mj.hydrodynamics`) from the current state, the lagged shaft speeds (MuJoCo's ``act``), the
+(:mod:`usv_mj.sim.hydrodynamics`) from the current state, the lagged shaft speeds (MuJoCo's ``act``), the
 current and the wind, converts it to the generalized acceleration q_ddot of the planar joints, and writes
 
     qfrc_applied = M_mj(q) q_ddot + c_mj(q, q_dot)
@@ -25,15 +25,15 @@ import mujoco.batch
 import numpy as np
 
 from usv_mj import frames
-from usv_mj.currents import CurrentConfig, CurrentField
-from usv_mj.hydrodynamics import HullArrays, joint_acceleration_into
+from usv_mj.sim.currents import CurrentConfig, CurrentField
+from usv_mj.sim.hydrodynamics import HullArrays, joint_acceleration_into
 from usv_mj.jit import njit
-from usv_mj.model import PhysicsConfig, build_model, geometry_scale, vessel_prefix
-from usv_mj.randomization import RandomizationConfig
-from usv_mj.sensors import SensorConfig, SensorReading, Sensors
+from usv_mj.sim.model import PhysicsConfig, build_model, geometry_scale, vessel_prefix
+from usv_mj.sim.randomization import RandomizationConfig
+from usv_mj.sim.sensors import SensorConfig, SensorReading, Sensors
 from usv_mj.vessels.allocation import action_to_shaft_speeds
 from usv_mj.vessels.params import VesselParams
-from usv_mj.weather import Weather, WeatherConfig
+from usv_mj.sim.weather import Weather, WeatherConfig
 
 
 class PhysicsError(RuntimeError):

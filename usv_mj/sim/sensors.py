@@ -4,7 +4,7 @@ Paper Table 2: position noise sigma_p = 0.1 m (GPS), heading noise sigma_h = 0.5
 §5.2.1: 50-200 ms perception latency. The delayed state at t - d is interpolated linearly between the
 recorded control-step snapshots (heading through its unwrapped angle), then noise is added. Velocity
 noise defaults to zero (Table 2 specifies none) but can be set. Every vessel of a sim is observed
-through the same model; noise comes from :mod:`usv_mj.rng` (independent per sim, per step), drawn only
+through the same model; noise comes from :mod:`usv_mj.sim.rng` (independent per sim, per step), drawn only
 for the channels whose sigma is not zero. The snapshots live in a ring buffer and the reading is one
 compiled loop (:mod:`usv_mj.jit`).
 """
@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.jit import njit
 
 

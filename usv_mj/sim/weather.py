@@ -21,7 +21,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.jit import njit
 
 GRAVITY = 9.81

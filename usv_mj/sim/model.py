@@ -31,7 +31,7 @@ class PhysicsConfig:
     """Physics stepping, validated on construction."""
 
     timestep: float = 0.02
-    """Physics sub-step (s). The core's sub-step is second order (usv_mj.world), so 0.02 s keeps the
+    """Physics sub-step (s). The core's sub-step is second order (usv_mj.sim.world), so 0.02 s keeps the
     position error against an exact integration of Fossen's equations at millimetres over 120 s."""
     control_timestep: float = 0.1
     """Decision period (s); the paper's 10 Hz loop (§5.2.1)."""

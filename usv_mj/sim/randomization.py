@@ -1,9 +1,9 @@
 """Domain randomisation: every physical parameter per sim, from configured ranges, seeded and recorded.
 
-Hull factors multiply the nominal class parameters (see :data:`usv_mj.hydrodynamics.SCALE_NAMES`);
+Hull factors multiply the nominal class parameters (see :data:`usv_mj.sim.hydrodynamics.SCALE_NAMES`);
 current speed and direction replace the configured mean current; noise_scale multiplies the sensor
 noise std; latency replaces the sensor latency. Each is drawn uniformly in its (low, high) range,
-independently per sim (and per vessel slot for hull factors), with :mod:`usv_mj.rng`.
+independently per sim (and per vessel slot for hull factors), with :mod:`usv_mj.sim.rng`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 
 Range = tuple[float, float]
 

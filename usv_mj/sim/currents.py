@@ -3,7 +3,7 @@
 Directions follow the oceanographic convention: the direction the current flows **toward**, in
 degrees clockwise from north. Velocities are NED [v_north, v_east] in m/s. The slow time variation of
 speed and direction is a first-order Gauss-Markov process per sim (Fossen 2021, §10.3, eq. 10.117),
-driven by :mod:`usv_mj.rng` so each sim's current is independent of the batch it runs in. The field is
+driven by :mod:`usv_mj.sim.rng` so each sim's current is independent of the batch it runs in. The field is
 evaluated by one compiled loop over the positions (:mod:`usv_mj.jit`).
 """
 
@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj import rng
+from usv_mj.sim import rng
 from usv_mj.jit import njit
 
 
