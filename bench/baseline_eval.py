@@ -1,8 +1,8 @@
 """Benchmark: success, collision and COLREGs compliance of the classical baseline (LOS + COLREGs velocity obstacles).
 
 For each task, ``--episodes`` seeded episodes are run with :class:`usv_mj.control.BaselineController`, batched over
-``--num-envs`` sims (sim i's e-th episode counts iff ``e * num_envs + i < episodes``, so the episode set does not
-depend on how fast episodes end; see :func:`usv_mj.control.run_episodes`). Each result row is
+``--num-envs`` sims (episode k is seeded by (task, seed, k) alone, so the episode set depends neither on the batch
+nor on how fast episodes end; see :func:`usv_mj.control.run_episodes`). Each result row is
 :func:`usv_mj.control.aggregate` (rates with 95 % Wilson intervals, pooled CCR) plus the wall time and the
 throughput in env steps per second (env and controller together).
 
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"[{task}] {done}/{total} episodes, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
         t0 = time.perf_counter()
-        episodes = run_episodes(task, args.episodes, args.seed, num_envs=args.num_envs, controller=controller,
+        episodes = run_episodes(task, args.episodes, args.seed, lambda env, c=controller: c, num_envs=args.num_envs,
                                 progress=progress)
         wall = time.perf_counter() - t0
         replans = controller.controller.detours.plans

@@ -2,21 +2,22 @@
 
     python bench/edge_case_analysis.py --episodes 100 --seed 0 --num-envs 50 --time-limit 250 --shield on
 
-Runs the same episodes as ``usv-mj evaluate --suite edge_cases --controller baseline`` (same task, seed, batch
-and counting rule; the sims are reset by hand instead of auto-reset, which plays the same episodes, so that the
-state *at* the collision can be read before the reset). For each collision it reports:
+Runs the same episodes as ``usv-mj evaluate --suite edge_cases --controller baseline`` (the same runner,
+:func:`usv_mj.control.episodes.run_episodes`, whose per-step hook reads the state *at* the collision before the sim
+is reset). For each collision it reports:
 
 * ``cause``: ``"static"`` (circle, polygon or coastline; ``ghost_occluder`` when it was the circle hiding a ghost
   vessel) or ``"vessel"``;
 * ``event``: the scenario's edge case (sudden_swerve, ghost_vessel, current_surge, sensor_dropout), whether the
   vessel hit is the event's vessel, and the time since the event (swerve, appearance) or whether the surge or the
   dropout was on;
-* for vessels: the archetype (after a swerve: adversarial), class, speed over ground and calm-water top speed of
-  both, the other's relative bearing from the ego's bow and the ego's bearing from the other's bow, and who did
-  the closing (the components of each one's velocity along the line of sight); ``geometry``:
-  ``struck_astern_abeam`` (the other closed more, from abaft 60 deg off the bow), ``struck_ahead`` (the other
-  closed more, from ahead) or ``ego_drove_into``; ``faster_pursuer``: adversarial and faster (top speed) than the
-  ego, from astern or abeam;
+* for vessels: the archetype (the swerve vessel keeps its ``aggressive`` one), ``hostile_phase`` (``idle``,
+  ``active``: swerving or closing, ``done``: back on its route; :mod:`usv_mj.traffic.hostile`), class, speed over
+  ground and calm-water top speed of both, the other's relative bearing from the ego's bow and the ego's bearing
+  from the other's bow, and who did the closing (the components of each one's velocity along the line of sight);
+  ``geometry``: ``struck_astern_abeam`` (the other closed more, from abaft 60 deg off the bow), ``struck_ahead``
+  (the other closed more, from ahead) or ``ego_drove_into``; ``faster_pursuer``: a pursuer faster (top speed) than
+  the ego, from astern or abeam;
 * the shield in the ``--history`` seconds before: decisions modified, relaxed/emergency (infeasible), and
   Algorithm 2's risk emergency; the ego's mean and minimum speed over the same window.
 
@@ -38,15 +39,14 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from usv_mj.control.controllers import make_controller  # noqa: E402
-from usv_mj.control.deployment import Deployment, DeploymentConfig  # noqa: E402
+from usv_mj.control.deployment import DeploymentConfig  # noqa: E402
+from usv_mj.control.episodes import run_episodes  # noqa: E402
 from usv_mj.shield import VesselShieldConfig  # noqa: E402
 from usv_mj.scenarios.events import CurrentSurge, GhostVessel, SensorDropout, SuddenSwerve  # noqa: E402
 from usv_mj.tasks import MaritimeEnv, task_config  # noqa: E402
-from usv_mj.tasks.geometry import circle_clearance, hulls_overlap, polygon_clearance  # noqa: E402
-from usv_mj.tasks.perception import ground_velocity  # noqa: E402
+from usv_mj.geometry import ground_velocity  # noqa: E402
+from usv_mj.tasks.geometry import circle_clearance, hull_polygon_clearance, hulls_overlap  # noqa: E402
 from usv_mj.traffic import ARCHETYPE_NAMES, hull_max_speed  # noqa: E402
-
-STATUS_CODES = {"passthrough": 0, "clipped": 1, "solved_warm": 2, "solved_cold": 3, "relaxed": 4, "emergency": 5}
 
 
 def _bearing(frm: np.ndarray, heading: float, to: np.ndarray) -> float:
@@ -83,9 +83,9 @@ def classify(env: MaritimeEnv, i: int, scenario, history: dict) -> dict:
     L, Bm = scene.length[i], scene.beam[i]
     circ = circle_clearance(ego[None, :2], ego[None, 2], L[:1], Bm[:1], scene.circles[i:i + 1],
                             scene.circle_valid[i:i + 1])[0]
-    poly, _ = polygon_clearance(ego[None, :2], ego[None, 2], L[:1], Bm[:1], scene.polygons[i:i + 1],
-                                scene.polygon_counts[i:i + 1], (scene.polygon_centre[i:i + 1],
-                                                                 scene.polygon_radius[i:i + 1]), reach=1e4)
+    poly, _ = hull_polygon_clearance(ego[None, :2], ego[None, 2], L[:1], Bm[:1], scene.polygons[i:i + 1],
+                                     scene.polygon_counts[i:i + 1], (scene.polygon_centre[i:i + 1],
+                                                                      scene.polygon_radius[i:i + 1]), reach=1e4)
     poly = poly[0]
     active = scene.active[i, 1:]
     overlap = np.array([bool(active[j - 1]) and bool(hulls_overlap(ego[:2], ego[2], L[0], Bm[0], eta[j, :2], eta[j, 2],
@@ -101,16 +101,18 @@ def classify(env: MaritimeEnv, i: int, scenario, history: dict) -> dict:
         brg = _bearing(ego[:2], ego[2], eta[j, :2])
         aspect = _bearing(eta[j, :2], eta[j, 2], ego[:2])
         arche = ARCHETYPE_NAMES[int(env.traffic.behavior.archetype[i, j])]
+        phase = ("idle", "active", "done")[int(env.traffic.behavior.hostile.phase[i, j])]
         if other_close > ego_close:
             geometry = "struck_astern_abeam" if abs(brg) > 60.0 else "struck_ahead"
         else:
             geometry = "ego_drove_into"
         rec.update({"cause": "vessel", "slot": j, "other_class": scenario.traffic[j - 1].vessel,
                     "other_archetype": arche, "scenario_archetype": scenario.traffic[j - 1].behaviour,
+                    "hostile_phase": phase,
                     "other_speed": float(np.linalg.norm(vel[j])), "other_top_speed": float(top[j]),
                     "bearing_deg": round(brg, 1), "aspect_deg": round(aspect, 1),
                     "ego_closing": round(ego_close, 2), "other_closing": round(other_close, 2), "geometry": geometry,
-                    "faster_pursuer": bool(arche == "adversarial" and top[j] > top[0] and abs(brg) > 60.0
+                    "faster_pursuer": bool(arche == "pursuer" and top[j] > top[0] and abs(brg) > 60.0
                                            and other_close > ego_close)})
         rec.update(_event_info(scenario, t, j))
     else:
@@ -125,51 +127,46 @@ def classify(env: MaritimeEnv, i: int, scenario, history: dict) -> dict:
 
 def run(episodes: int, seed: int, num_envs: int, time_limit: float | None, shield: bool, horizon_s: float,
         shield_config: dict | None = None) -> dict:
+    """The episodes of ``usv-mj evaluate --suite edge_cases`` (same runner), and every collision classified at its
+    final state by the runner's per-step hook (called before the finished sims are reset)."""
     overrides = {} if time_limit is None else {"time_limit_s": time_limit}
-    num_envs = max(1, min(num_envs, episodes))
-    env = MaritimeEnv(task_config("edge_case", **overrides), num_envs=num_envs, seed=seed, auto_reset=False)
-    overrides = {k: tuple(v) if isinstance(v, list) else v for k, v in (shield_config or {}).items()}
-    config = DeploymentConfig(shield=shield, shield_config=VesselShieldConfig(**overrides))
-    deployment = Deployment(env, make_controller("baseline")(env), config)
-    H = max(1, int(round(horizon_s / env.dt)))
-    ring = {k: np.zeros((H, num_envs), dt) for k, dt in (("status", np.int8), ("modified", bool), ("infeasible", bool),
-                                                          ("risk_emergency", bool), ("speed", float))}
-    filled = np.zeros(num_envs, np.int64)
-    episodes_out, collisions = [], []
-    limit = (int(math.ceil(env.config.time_limit_s / env.dt)) + 2) * -(-episodes // num_envs)
-    started = time.perf_counter()
-    for step in range(limit):
-        scenarios = list(env.scenarios)
-        result = deployment.step()
-        last, k = deployment.last, step % H
+    shield_overrides = {k: tuple(v) if isinstance(v, list) else v for k, v in (shield_config or {}).items()}
+    config = DeploymentConfig(shield=shield, shield_config=VesselShieldConfig(**shield_overrides))
+    H = max(1, int(round(horizon_s / task_config("edge_case", **overrides).physics.control_timestep)))
+    ring: dict[str, np.ndarray] = {}
+    filled, clock, collisions = [None], [0], []
+
+    def on_step(deployment, result, ended) -> None:
+        env, last, k = deployment.env, deployment.last, clock[0] % H
+        if not ring:
+            ring.update({key: np.zeros((H, env.num_envs), dt) for key, dt in (
+                ("modified", bool), ("infeasible", bool), ("risk_emergency", bool), ("speed", float))})
+            filled[0] = np.zeros(env.num_envs, np.int64)
         info = last["shield"]
         if info is not None:
-            ring["status"][k] = [STATUS_CODES[s] for s in info.status]
             ring["modified"][k], ring["infeasible"][k] = info.modified, info.relaxed | info.emergency
         ring["risk_emergency"][k] = last["emergency"]
         ring["speed"][k] = np.linalg.norm(ground_velocity(env.world.eta()[:, 0], env.world.nu()[:, 0]), axis=-1)
-        filled += 1
-        done = np.zeros(num_envs, bool)
-        for ep in result.episodes:
-            i = ep["env"]
-            done[i] = True
-            if ep["episode"] * num_envs + i >= episodes:
-                continue
-            episodes_out.append(ep)
+        filled[0] += 1
+        for ep in ended:
             if ep["collision"]:
-                n = int(min(filled[i], H))
-                idx = [(step - q) % H for q in range(n)]
+                i = ep["env"]
+                n = int(min(filled[0][i], H))
+                idx = [(clock[0] - q) % H for q in range(n)]
                 hist = {"shield_modified": int(ring["modified"][idx, i].sum()),
                         "shield_infeasible": int(ring["infeasible"][idx, i].sum()),
                         "risk_emergency": int(ring["risk_emergency"][idx, i].sum()), "window_decisions": n,
                         "ego_speed_mean": float(ring["speed"][idx, i].mean()),
                         "ego_speed_min": float(ring["speed"][idx, i].min())}
-                collisions.append(classify(env, i, scenarios[i], hist))
-        if done.any():
-            env.reset(np.flatnonzero(done))
-            filled[done] = 0
-        if len(episodes_out) >= episodes:
-            break
+                collisions.append(classify(env, i, env.scenarios[i], hist))
+        for ep in result.episodes:  # these sims start a new episode: their window restarts
+            filled[0][ep["env"]] = 0
+        clock[0] += 1
+
+    started = time.perf_counter()
+    episodes_out = run_episodes("edge_case", episodes, seed, make_controller("baseline"), num_envs=num_envs,
+                                config=config, on_step=on_step, **overrides)
+    collisions.sort(key=lambda c: c["episode"])
     return {"episodes": episodes_out, "collisions": collisions, "seconds": time.perf_counter() - started}
 
 
@@ -207,6 +204,7 @@ def summarize(out: dict, shield: bool) -> dict:
         "static_obstacle": _count(static, "obstacle"),
         "by_event": by_event,
         "vessel_archetype": _count(vessel, "other_archetype"),
+        "vessel_hostile_phase": _count(vessel, "hostile_phase"),
         "vessel_class": _count(vessel, "other_class"),
         "vessel_geometry": _count(vessel, "geometry"),
         "faster_pursuer": sum(r["faster_pursuer"] for r in vessel),

@@ -1,7 +1,7 @@
 """Benchmark: the full task step (physics, traffic, sensors, TRG, reward) against raw physics of the same scene.
 
 Scenes: port scenarios (fleet B) with at least 12 traffic vessels and 10 static obstacles, 12 traffic slots and
-10 obstacle slots (issue #3). For each B the environment steps with a constant ego action; ``raw`` steps
+10 obstacle slots. For each B the environment steps with a constant ego action; ``raw`` steps
 ``mujoco.batch.Batch`` of the same compiled model (13 vessel bodies) by the same 5 physics sub-steps with no Python.
 Medians over --repeats timed runs after a warm-up. Prints one JSON object.
 Run: python bench/env.py [--sizes 1 64 256] [--steps 30] [--repeats 3]

@@ -1,7 +1,7 @@
 """H.264 MP4 writing with PyAV: browser-playable video from RGB frames.
 
 Browsers play H.264 in MP4 when the pixels are 4:2:0 (``yuv420p``), the frame size is even and the ``moov``
-atom comes first (``movflags=+faststart``). OpenCV's own FFmpeg has no H.264 encoder (DESIGN.md), so the
+atom comes first (``movflags=+faststart``). OpenCV's own FFmpeg (opencv-python-headless) has no H.264 encoder, only mp4v, so the
 encoding goes through PyAV, whose wheels bundle libx264.
 
 Example::

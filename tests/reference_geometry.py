@@ -2,16 +2,21 @@
 they moved into numba kernels, copied verbatim, for tests/test_geometry_kernels.py.
 
 Copied from usv_mj/colregs/geometry.py (cpa), usv_mj/tasks/geometry.py (to_body, footprint_corners,
-circle_clearance, polygon_distance, polygon_clearance), usv_mj/tasks/perception.py (nearest_obstacles) and
-usv_mj/tasks/trg.py (build_trg). Do not change them to follow the kernels: they are the reference.
+circle_clearance, polygon_distance, polygon_clearance), usv_mj/tasks/perception.py (nearest_obstacles,
+ground_velocity), usv_mj/tasks/trg.py (build_trg), usv_mj/frames.py (wrap_pi), usv_mj/planning/grid.py
+(point_segment_distance and the region distance, there called polygon_distance, with matplotlib's inside test),
+usv_mj/shield/geometry.py (polygon_points) and usv_mj/shield/predictive.py (polygon_clearance, here
+path_polygon_clearance), as they were before they moved into usv_mj/geometry.py. Do not change them to follow
+the kernels: they are the reference.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.path import Path
 
 from usv_mj.colregs import CONVERSE_ENCOUNTER, Encounter, classify_encounter
-from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS
+from usv_mj.geometry import RELATIVE_SPEED_EPS
 from usv_mj.tasks.trg import TRG, EdgeKind, EntityKind, TRGConfig
 
 
@@ -56,6 +61,98 @@ def cpa(
     t = np.where(moving, tcpa, 0.0)
     dcpa = np.hypot(r_n + v_n * t, r_e + v_e * t)
     return tcpa, dcpa
+
+
+def wrap_pi(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles in rad to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def ground_velocity(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """NED velocity from pose and body velocity: R(psi) [u, v], (..., 2)."""
+    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
+    return np.stack([c * nu[..., 0] - s * nu[..., 1], s * nu[..., 0] + c * nu[..., 1]], axis=-1)
+
+
+def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances from points (P, 2) to segments ``a[e]→b[e]`` (E, 2), shape (P, E), in the input unit."""
+    ab = b - a  # (E, 2)
+    ap = points[:, None, :] - a[None, :, :]  # (P, E, 2)
+    denom = np.maximum(np.einsum("ej,ej->e", ab, ab), 1e-300)
+    t = np.clip(np.einsum("pej,ej->pe", ap, ab) / denom, 0.0, 1.0)
+    return np.linalg.norm(ap - t[..., None] * ab[None], axis=-1)
+
+
+def polygon_region_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Euclidean distance (m) from points (P, 2) to a closed polygon region (0 inside), shape (P,)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    edges_a, edges_b = vertices, np.roll(vertices, -1, axis=0)
+    dist = point_segment_distance(points, edges_a, edges_b).min(axis=1)
+    inside = Path(vertices).contains_points(points)
+    return np.where(inside, 0.0, dist)
+
+
+def polygon_points(point: np.ndarray, verts: np.ndarray, vmask: np.ndarray):
+    """Nearest boundary points ``(B, P, 2)``, inside flags and usable flags of padded polygons ``(B, P, Nv, 2)``."""
+    nv = verts.shape[-2]
+    finite = np.isfinite(np.where(vmask[..., None], verts, 0.0)).all((-1, -2))
+    usable = vmask[..., 0] & (vmask.sum(-1) >= 2) & finite
+    last = np.maximum.accumulate(np.where(vmask, np.arange(nv), 0), axis=-1)  # pad with the last valid vertex
+    v = np.take_along_axis(np.where(usable[..., None, None], verts, 0.0), last[..., None], axis=-2)
+    edge = np.roll(v, -1, axis=-2) - v
+    rel = point[:, None, None, :] - v
+    length2 = np.maximum(np.einsum("bpvi,bpvi->bpv", edge, edge), 1e-12)
+    t = np.clip(np.einsum("bpvi,bpvi->bpv", rel, edge) / length2, 0.0, 1.0)
+    cand = v + t[..., None] * edge
+    d2 = np.einsum("bpvi,bpvi->bpv", point[:, None, None, :] - cand, point[:, None, None, :] - cand)
+    nearest = np.take_along_axis(cand, np.argmin(d2, -1)[..., None, None], axis=-2)[..., 0, :]
+    a, b = v, np.roll(v, -1, axis=-2)
+    x, y = point[:, None, None, 0], point[:, None, None, 1]
+    straddle = (a[..., 1] > y) != (b[..., 1] > y)
+    dy = np.where(b[..., 1] == a[..., 1], 1e-12, b[..., 1] - a[..., 1])
+    crossing = straddle & (x < a[..., 0] + (y - a[..., 1]) * (b[..., 0] - a[..., 0]) / dy)
+    return nearest, (crossing.sum(-1) % 2) == 1, usable
+
+
+def path_polygon_clearance(path, verts: np.ndarray, vmask: np.ndarray,
+                      taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Smallest signed predicted distance of ``path`` to padded polygons ``(B, P, Nv, 2)`` (``vmask (B, P, Nv)``,
+    valid vertices first) over the sampled horizon; negative where a predicted position is inside.
+
+    Returns ``(dist (B, P), tau* (B, P), n (B, P, 2), nearest (B, P, 2), usable (B, P))``: ``n`` the unit vector
+    that increases the distance (away from the boundary outside, towards it inside), ``nearest`` the boundary
+    point then.
+    """
+    nv = verts.shape[-2]
+    finite = np.isfinite(np.where(vmask[..., None], verts, 0.0)).all((-1, -2))
+    usable = vmask[..., 0] & (vmask.sum(-1) >= 2) & finite
+    last = np.maximum.accumulate(np.where(vmask, np.arange(nv), 0), axis=-1)  # pad with the last valid vertex
+    v = np.take_along_axis(np.where(usable[..., None, None], verts, 0.0), last[..., None], axis=-2)  # (B, P, Nv, 2)
+    edge = np.roll(v, -1, axis=-2) - v
+    own = path.at(np.broadcast_to(taus, (verts.shape[0],) + taus.shape))  # (B, S, 2)
+    pt = own[:, None, :, None, :]  # (B, 1, S, 1, 2)
+    rel = pt - v[:, :, None]  # (B, P, S, Nv, 2)
+    length2 = np.maximum(np.einsum("bpvi,bpvi->bpv", edge, edge), 1e-12)[:, :, None]
+    t = np.clip(np.einsum("bpsvi,bpvi->bpsv", rel, edge) / length2, 0.0, 1.0)
+    off = rel - t[..., None] * edge[:, :, None]  # point - candidate
+    d2 = np.einsum("bpsvi,bpsvi->bpsv", off, off)
+    best = np.argmin(d2, axis=-1)  # (B, P, S)
+    off = np.take_along_axis(off, best[..., None, None], axis=-2)[..., 0, :]  # (B, P, S, 2)
+    dist = np.sqrt(np.take_along_axis(d2, best[..., None], -1)[..., 0])
+    a, b = v[:, :, None], np.roll(v, -1, axis=-2)[:, :, None]  # (B, P, 1, Nv, 2)
+    x, y = pt[..., 0], pt[..., 1]  # (B, 1, S, 1)
+    straddle = (a[..., 1] > y) != (b[..., 1] > y)
+    dy = np.where(b[..., 1] == a[..., 1], 1e-12, b[..., 1] - a[..., 1])
+    inside = ((straddle & (x < a[..., 0] + (y - a[..., 1]) * (b[..., 0] - a[..., 0]) / dy)).sum(-1) % 2) == 1
+    signed = np.where(inside, -dist, dist)  # (B, P, S)
+    k = np.argmin(signed, axis=-1)
+    sel = lambda arr: np.take_along_axis(arr, k[..., None], -1)[..., 0]  # noqa: E731
+    dmin, ins = sel(signed), sel(inside)
+    offk = np.take_along_axis(off, k[..., None, None], -2)[..., 0, :]
+    norm = np.maximum(np.linalg.norm(offk, axis=-1), 1e-9)
+    n = np.where(ins[..., None], -1.0, 1.0) * offk / norm[..., None]
+    nearest = np.take_along_axis(own, k.reshape(k.shape[0], -1)[..., None], axis=1).reshape(offk.shape) - offk
+    return dmin, taus[k], n, nearest, usable
 
 
 def to_body(offset: np.ndarray, heading: np.ndarray) -> np.ndarray:

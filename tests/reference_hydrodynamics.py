@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usv_mj.frames import wrap_pi
+from usv_mj.geometry import wrap_pi
 from usv_mj.sim.weather import RHO_AIR
 
 # --- usv_mj.sim.hydrodynamics -------------------------------------------------------------------------

@@ -123,3 +123,44 @@ def test_on_policy_runner_learns_two_iterations(tmp_path):
     assert (tmp_path / "model_1.pt").exists()
     policy = runner.get_inference_policy()
     assert policy(env.get_observations()).shape == (4, 2)
+
+
+def test_core_refuses_what_the_adapters_clip_and_count():
+    """MaritimeEnv (the physics API) refuses actions outside [-1, 1] or of another shape; the RL adapters clip
+    them, count each clipped env, and then step exactly as the core does with the clipped action."""
+    config = task_config(TASK)
+    scenarios = [generate(config.distribution, 0, 0)] * 2
+    gym = MaritimeVectorEnv(config, num_envs=2, seed=SEED, scenarios=scenarios)
+    rsl = RslRlVecEnv(config, num_envs=2, seed=SEED, scenarios=scenarios)
+    dm = load(TASK, seed=SEED, task_kwargs={"scenarios": scenarios[:1]})
+    gym.reset()
+    dm.reset()
+    core = gym.core
+    with pytest.raises(ValueError, match=r"MaritimeEnv.step: action\[1, 0\] = 1e\+09 is outside \[-1, 1\]"):
+        core.step(np.array([[0.0, 0.5], [1e9, 0.5]]))
+    with pytest.raises(ValueError, match=r"MaritimeEnv.step: action must have shape \(B, 2\) = \(2, 2\), got \(2,\)"):
+        core.step(np.array([0.0, 0.5]))
+    with pytest.raises(ValueError, match=r"MaritimeVectorEnv.step: actions must have shape \(B, 2\) = \(2, 2\)"):
+        gym.step(np.zeros(2))
+    with pytest.raises(ValueError, match=r"RslRlVecEnv.step: the action of env 0 is NaN"):
+        rsl.step(torch.tensor([[np.nan, 0.0], [0.0, 0.0]]))
+    assert core.world.time.max() == 0.0  # nothing stepped
+
+    wild = np.array([[3.0, 0.5], [0.25, 0.5]])
+    _, _, _, _, infos = gym.step(wild)
+    np.testing.assert_array_equal(infos["action_clipped"], [True, False])
+    assert gym.clipped_actions == 1
+    _, _, _, extras = rsl.step(torch.tensor(wild))
+    assert extras["action_clipped"].tolist() == [True, False] and extras["log"]["Actions/clipped_fraction"] == 0.5
+    np.testing.assert_array_equal(gym.core.world.eta(), rsl.core.world.eta())  # both stepped clip(wild)
+    clipped = MaritimeVectorEnv(config, num_envs=2, seed=SEED, scenarios=scenarios)
+    clipped.reset()
+    clipped.step(np.clip(wild, -1.0, 1.0))
+    np.testing.assert_array_equal(clipped.core.world.eta(), gym.core.world.eta())
+    dm.step(np.array([-7.0, 0.5]))
+    assert dm.physics.clipped_actions == 1
+    reference = load(TASK, seed=SEED, task_kwargs={"scenarios": scenarios[:1]})
+    reference.reset()
+    reference.step(np.array([-1.0, 0.5]))
+    assert reference.physics.clipped_actions == 0
+    np.testing.assert_array_equal(dm.physics.core.world.eta(), reference.physics.core.world.eta())

@@ -1,4 +1,4 @@
-"""The classical baseline (usv_mj.control): LOS guidance, COLREGs velocity obstacles, batching and evaluation.
+"""The classical baseline (usv_mj.control): LOS guidance, COLREGs velocity obstacles and batching.
 
 Four hand-built scenarios on an open 1 km map (usv16 ego heading north at its 6.1 m/s cruise speed, still calm
 water) run together in one batched env, once per module: empty water, a head-on workboat, a workboat crossing from
@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from usv_mj.colregs import Verdict
-from usv_mj.control import BaselineConfig, BaselineController, aggregate, los_course, run_episodes, wilson_interval
-from usv_mj.frames import wrap_pi
+from usv_mj.control import BaselineConfig, BaselineController, los_course
+from usv_mj.geometry import wrap_pi
 from usv_mj.scenarios import EgoSpec, MapSpec, ScenarioSpec, TrafficSpec
 from usv_mj.tasks.registry import task_config
 from usv_mj.tasks.core import MaritimeEnv
@@ -141,36 +141,6 @@ def test_los_course_hand_computed():
     # Past the end of the leg the aim is the waypoint itself: from (120, 0), due south.
     course, _ = los_course(np.array([[120.0, 0.0]]), start, end, 10.0)
     assert abs(np.rad2deg(course[0])) == pytest.approx(180.0)
-
-
-def test_aggregate_and_wilson_interval_hand_computed():
-    episodes = [
-        {"outcome": "success", "success": True, "path_length": 100.0, "min_distance": 10.0, "time_s": 50.0,
-         "encounters_judged": 3, "encounters_passed": 2},
-        {"outcome": "success", "success": True, "path_length": 200.0, "min_distance": 20.0, "time_s": 70.0,
-         "encounters_judged": 1, "encounters_passed": 1},
-        {"outcome": "collision", "success": False, "path_length": 30.0, "min_distance": -1.0, "time_s": 9.0,
-         "encounters_judged": 0, "encounters_passed": 0},
-    ]
-    summary = aggregate(episodes)
-    assert summary["episodes"] == 3
-    assert summary["success_rate"] == pytest.approx(2 / 3) and summary["collision_rate"] == pytest.approx(1 / 3)
-    assert summary["ccr"] == pytest.approx(3 / 4)  # pooled: (2 + 1) / (3 + 1)
-    assert summary["mean_path_length"] == pytest.approx(150.0)  # successful episodes only
-    assert summary["min_distance"] == pytest.approx((10.0 + 20.0 - 1.0) / 3)
-    # Wilson 95 % for 2 of 3: centre (2/3 + z²/6) / (1 + z²/3), half z sqrt(2/27 + z²/36) / (1 + z²/3).
-    z = 1.959963984540054
-    centre, half = (2 / 3 + z * z / 6) / (1 + z * z / 3), z * math.sqrt(2 / 27 + z * z / 36) / (1 + z * z / 3)
-    assert summary["success_ci95"] == pytest.approx([centre - half, centre + half])
-    assert wilson_interval(0, 0) == (0.0, 1.0)
-
-
-def test_run_episodes_counts_a_fixed_episode_set():
-    episodes = run_episodes("crossing", 2, seed=1, num_envs=2, time_limit_s=3.0)
-    assert [(e["env"], e["episode"]) for e in episodes] == [(0, 0), (1, 0)]
-    assert all(e["outcome"] == "timeout" and e["task"] == "crossing" for e in episodes)
-    with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
-        run_episodes("crossing", 0, seed=1)
 
 
 @pytest.mark.parametrize("field, value, pattern", [

@@ -434,8 +434,9 @@ def test_cli_table(capsys):
 @pytest.mark.parametrize(
     ("own", "match"),
     [
-        (["0", "0", "-1", "0"], r"--own speed must be >= 0 m/s"),
-        (["0", "nan", "5", "0"], r"--own east must be a finite number, got nan"),
+        (["0", "0", "-1", "0"], r"--own speed must be a finite number in \[0, 100\] m/s, got -1"),
+        (["0", "1e6", "5", "0"], r"--own east must be a finite number in \[-100000, 100000\] m, got 1000000\.0"),
+        (["400", "0", "5", "0"], r"--target\[0\] is at the own ship's position \(range 0 m\)"),
     ],
 )
 def test_cli_rejects_bad_input(own, match, capsys):

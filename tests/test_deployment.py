@@ -1,4 +1,4 @@
-"""Algorithm 2's deployment loop and the simulate / evaluate commands."""
+"""Algorithm 2's deployment loop, the episode runner and the simulate / evaluate commands."""
 
 import json
 
@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from usv_mj.cli import main
+from usv_mj.control import BaselineController
 from usv_mj.control.deployment import Deployment, DeploymentConfig, collision_risk
+from usv_mj.control.episodes import run_episodes
 from usv_mj.scenarios import generate
 from usv_mj.tasks import MaritimeEnv, task_config
 from usv_mj.tasks.perception import Perception
@@ -72,3 +74,63 @@ def test_evaluate_and_simulate_commands(tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert {"episodes", "success_rate", "collision_rate", "ccr", "mean_path_length", "min_distance"} <= set(report)
     assert (out / "trajectories.png").stat().st_size > 10_000 and len(list((out / "episodes").glob("*.npz"))) == 2
+
+
+def test_run_episodes_counts_a_fixed_episode_set():
+    episodes = run_episodes("crossing", 3, seed=1, num_envs=2, time_limit_s=3.0)
+    assert [e["episode"] for e in episodes] == [0, 1, 2] and not any("env" in e for e in episodes)
+    assert all(e["outcome"] == "timeout" and e["task"] == "crossing" for e in episodes)
+    assert [e["episode"] for e in run_episodes("crossing", [4, 2], seed=1, num_envs=8, time_limit_s=0.5)] == [2, 4]
+    with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
+        run_episodes("crossing", 0, seed=1)
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+        run_episodes("crossing", 2, seed=1, num_envs=0)
+
+
+def test_episodes_depend_on_task_seed_and_index_only():
+    """``num_envs`` changes only the speed: B = 1, 3 and 4 give the same metrics for every episode, and episode k
+    is what a one-sim env with ``sim_ids=[k]`` plays first on its own (no runner, auto-reset: the reference)."""
+    config = DeploymentConfig(shield=False)  # the emergency layer on, as `simulate` runs it
+    runs = {b: run_episodes("port", 4, seed=2, num_envs=b, config=config, time_limit_s=6.0) for b in (1, 3, 4)}
+    assert runs[1] == runs[3] == runs[4]
+    assert len({e["scenario_index"] for e in runs[1]}) == 4
+    for k in (0, 3):
+        env = MaritimeEnv(task_config("port", time_limit_s=6.0), num_envs=1, seed=2, sim_ids=[k])
+        deployment = Deployment(env, BaselineController(), config)
+        ended = []
+        while not ended:
+            ended = deployment.step().episodes
+        skip = {"env", "episode", "task"}
+        assert {key: v for key, v in ended[0].items() if key not in skip} == \
+            {key: v for key, v in runs[1][k].items() if key not in skip}
+
+
+def test_the_step_hook_sees_the_final_state_before_the_reset():
+    seen = []
+
+    def on_step(deployment, step, ended):
+        for info in ended:  # the sim has not been reset yet: its clock is at the episode's end
+            seen.append((info["episode"], float(deployment.env.world.time[info["env"]]), info["time_s"]))
+
+    run_episodes("crossing", 3, seed=0, controller=lambda env: (lambda e: np.tile([0.0, 0.8], (e.num_envs, 1))),
+                 num_envs=2, on_step=on_step, time_limit_s=2.0)
+    assert sorted(k for k, _, _ in seen) == [0, 1, 2] and all(t == end == pytest.approx(2.0) for _, t, end in seen)
+
+
+@pytest.mark.parametrize("bad", [["--seed", "-1"], ["--time-limit", "nan"], ["--episodes", "0"], ["--num-envs", "0"],
+                                 ["--videos", "-1"], ["--time-limit", "1e9"]])
+def test_bad_arguments_leave_no_run_folder(tmp_path, capsys, bad):
+    out = tmp_path / "run"
+    assert main(["evaluate", "--suite", "crossing", *bad, "--out", str(out)]) == 2
+    assert not out.exists() and capsys.readouterr().err.count("\n") == 1
+
+
+def test_a_used_run_folder_is_refused_unless_overwrite(tmp_path, capsys):
+    out = tmp_path / "run"
+    run = ["simulate", "--task", "crossing", "--controller", "straight", "--episodes", "1", "--time-limit", "1",
+           "--out", str(out), "--json"]
+    assert main(run) == 0
+    (out / "stale.npz").write_text("an earlier run's file")
+    assert main(run) == 2 and "is not empty; give --overwrite" in capsys.readouterr().err
+    assert main([*run, "--overwrite"]) == 0 and not (out / "stale.npz").exists()
+    assert main(["simulate", "--resume", str(out)]) == 2 and "complete; nothing to resume" in capsys.readouterr().err

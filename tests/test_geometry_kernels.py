@@ -14,16 +14,23 @@ import numpy as np
 import pytest
 import reference_geometry as ref
 
-from usv_mj.colregs import cpa
-from usv_mj.colregs.geometry import cpa_pair
-from usv_mj.tasks.geometry import (
-    bounding_circles,
-    circle_clearance,
-    pad_polygons,
-    point_polygon,
-    polygon_clearance,
-    polygon_distance,
+from usv_mj.geometry import (
+    body_to_ned,
+    cpa,
+    cpa_pair,
+    ground_velocity,
+    ned_to_body,
+    point_segment_distance,
+    polygon_region_distance,
+    polygon_signed_distance,
+    polygon_signed_distances,
+    to_body,
+    wrap_angle,
+    wrap_pi,
 )
+from usv_mj.shield.geometry import polygon_points
+from usv_mj.shield.predictive import BrakePath, HoldPath, polygon_clearance, sample_times
+from usv_mj.tasks.geometry import bounding_circles, circle_clearance, hull_polygon_clearance, pad_polygons
 from usv_mj.tasks.perception import nearest_obstacles
 from usv_mj.tasks.trg import TRGConfig, build_trg
 
@@ -65,6 +72,37 @@ def random_polygons(rng, batch, slots, max_vertices, spread=300.0):
     return pad_polygons(sets, slots, max_vertices)
 
 
+# --- Angles and the rotation R(psi) --------------------------------------------------------------------------
+
+def test_wrap_pi_and_its_compiled_scalar_agree_bit_for_bit():
+    rng = np.random.default_rng(0)
+    angles = np.concatenate([rng.uniform(-50.0, 50.0, 2000), [-np.pi, np.pi, 0.0, -0.0, 3 * np.pi, -7 * np.pi,
+                                                             np.nextafter(np.pi, 0.0), 1e9, np.nan]])
+    wrapped = wrap_pi(angles)
+    np.testing.assert_array_equal(wrapped, ref.wrap_pi(angles))
+    np.testing.assert_array_equal([wrap_angle(a) for a in angles], wrapped)
+    finite = wrapped[np.isfinite(wrapped)]
+    assert (finite >= -np.pi).all() and (finite < np.pi).all()
+    np.testing.assert_allclose(np.cos(wrapped[:-1]), np.cos(angles[:-1]), atol=1e-6)  # the same direction
+
+
+def test_rotation_body_ned_against_hand_values_and_the_reference():
+    # Heading east (psi = pi/2): ahead is east and starboard is south.
+    np.testing.assert_allclose(body_to_ned(0.5 * np.pi, 1.0, 0.0), (0.0, 1.0), atol=1e-15)
+    np.testing.assert_allclose(body_to_ned(0.5 * np.pi, 0.0, 1.0), (-1.0, 0.0), atol=1e-15)
+    rng = np.random.default_rng(1)
+    eta = np.concatenate([rng.uniform(-100, 100, (5, 7, 2)), rng.uniform(-4, 4, (5, 7, 1))], -1)
+    nu = rng.normal(0, 3, (5, 7, 3))
+    velocity = ground_velocity(eta, nu)
+    np.testing.assert_allclose(velocity, ref.ground_velocity(eta, nu), rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(ground_velocity(eta[:, :1], nu[0]), ref.ground_velocity(eta[:, :1], nu[0]),
+                               rtol=1e-14, atol=1e-14)  # broadcast (5, 1) against (7,)
+    body = to_body(velocity, eta[..., 2])  # R^T R = I
+    np.testing.assert_allclose(body, nu[..., :2], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(body, ref.to_body(velocity, eta[..., 2]))
+    assert ned_to_body(eta[0, 0, 2], *velocity[0, 0]) == pytest.approx(tuple(nu[0, 0, :2]), abs=1e-12)
+
+
 # --- CPA -------------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("shapes", [((2,), (2,)), ((5, 1, 2), (5, 7, 2)), ((3, 2), (1, 2)), ((4, 6, 2), (4, 6, 2))])
@@ -93,38 +131,96 @@ def test_cpa_zero_relative_speed_and_scalar_helper():
 
 # --- Polygons --------------------------------------------------------------------------------------------
 
-def test_point_polygon_inside_outside_and_padding():
+def test_polygon_signed_distance_inside_outside_and_padding():
     square = np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0], [10.0, 0.0], [10.0, 0.0]])
-    assert point_polygon(5.0, 5.0, square, 4) == (-5.0, 0.0, 5.0)  # inside: negative, the first nearest edge
-    assert point_polygon(5.0, 13.0, square, 4) == (3.0, 5.0, 10.0)
-    assert point_polygon(-3.0, -4.0, square, 4) == (5.0, 0.0, 0.0)  # nearest to a vertex
+    assert polygon_signed_distance(5.0, 5.0, square, 4) == (-5.0, 0.0, 5.0)  # inside: negative, the first nearest edge
+    assert polygon_signed_distance(5.0, 13.0, square, 4) == (3.0, 5.0, 10.0)
+    assert polygon_signed_distance(-3.0, -4.0, square, 4) == (5.0, 0.0, 0.0)  # nearest to a vertex
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_polygon_distance_matches_reference(seed):
+def test_polygon_signed_distances_matches_reference(seed):
     rng = np.random.default_rng(seed)
     vertices, counts = random_polygons(rng, 16, 4, 9)
     points = rng.uniform(-350, 350, (16, 6, 2))
     points[:, 0] = vertices[:, 0, 0]  # on a vertex (or the origin, for an empty slot)
     points[:, 1] = vertices[:, 0].mean(axis=1)  # near the centre: often inside (negative distance)
     for candidate in (None, rng.random(counts.shape) < 0.6):
-        new, old = polygon_distance(points, vertices, counts, candidate), ref.polygon_distance(points, vertices, counts,
-                                                                                              candidate)
+        new = polygon_signed_distances(points, vertices, counts, candidate)
+        old = ref.polygon_distance(points, vertices, counts, candidate)
         assert_same(new, old, close=(1,))
         assert (new[0] < 0).any() and np.isinf(new[0]).any()
-    assert_batch_independent(polygon_distance, (points, vertices, counts))
+    assert_batch_independent(polygon_signed_distances, (points, vertices, counts))
 
 
-def test_polygon_distance_empty_and_no_polygons():
+def test_polygon_signed_distances_empty_and_no_polygons():
     points = np.zeros((3, 2, 2))
-    new = polygon_distance(points, np.zeros((3, 2, 4, 2)), np.zeros((3, 2), np.int64))
+    new = polygon_signed_distances(points, np.zeros((3, 2, 4, 2)), np.zeros((3, 2), np.int64))
     assert_same(new, ref.polygon_distance(points, np.zeros((3, 2, 4, 2)), np.zeros((3, 2), np.int64)))
-    assert_same(polygon_distance(points, np.zeros((3, 0, 4, 2)), np.zeros((3, 0), np.int64)),
+    assert_same(polygon_signed_distances(points, np.zeros((3, 0, 4, 2)), np.zeros((3, 0), np.int64)),
                 ref.polygon_distance(points, np.zeros((3, 0, 4, 2)), np.zeros((3, 0), np.int64)))
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_polygon_clearance_matches_reference(seed):
+def test_region_and_segment_distances_match_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    vertices, counts = random_polygons(rng, 6, 1, 11)
+    points = rng.uniform(-400, 400, (500, 2))
+    for polygon, count in zip(vertices[:, 0], counts[:, 0]):
+        if count == 0:
+            continue
+        ring = polygon[:count]
+        points[:50] = ring.mean(axis=0) + rng.normal(0, 10, (50, 2))  # inside, mostly
+        # The same arithmetic (scenario generation and the occupancy grid depend on it): equal to the last bit.
+        region = polygon_region_distance(points, ring)
+        np.testing.assert_array_equal(region, ref.polygon_region_distance(points, ring))
+        assert (region == 0.0).any() and (region > 0.0).any()
+        segments = point_segment_distance(points, ring, np.roll(ring, -1, axis=0))
+        np.testing.assert_array_equal(segments, ref.point_segment_distance(points, ring, np.roll(ring, -1, axis=0)))
+    # Degenerate segments are points.
+    np.testing.assert_allclose(point_segment_distance(np.array([[3.0, 4.0]]), np.zeros((1, 2)), np.zeros((1, 2))),
+                               [[5.0]])
+
+
+def test_shield_polygon_points_match_the_reference():
+    rng = np.random.default_rng(4)
+    vertices, counts = random_polygons(rng, 24, 4, 9)
+    vmask = np.arange(vertices.shape[2]) < counts[..., None]
+    vmask[0, :, 2] = False  # a masked vertex in the middle: the previous one repeats
+    vmask[1, 0, 0] = False  # an unusable polygon
+    vertices[~vmask] = np.nan
+    point = rng.uniform(-350, 350, (24, 2))
+    filled = counts[:, 0] > 0
+    point[filled] = np.nanmean(vertices[filled, 0], axis=1)  # near the first polygon's centre: often inside
+    point[::3] = rng.uniform(-350, 350, (8, 2))
+    new, old = polygon_points(point, vertices, vmask), ref.polygon_points(point, vertices, vmask)
+    np.testing.assert_allclose(new[0], old[0], rtol=1e-12, atol=1e-9)
+    np.testing.assert_array_equal(new[1], old[1])
+    np.testing.assert_array_equal(new[2], old[2])
+    assert new[1].any() and not new[2].all()
+
+
+def test_shield_path_polygon_clearance_matches_the_reference():
+    rng = np.random.default_rng(5)
+    b = 24
+    vertices, counts = random_polygons(rng, b, 4, 9, spread=150.0)
+    vmask = np.arange(vertices.shape[2]) < counts[..., None]
+    vmask[0, :, 2] = False
+    vertices[~vmask] = np.nan
+    p, v = rng.uniform(-200, 200, (b, 2)), rng.normal(0, 4, (b, 2))
+    taus = sample_times(0.5, 20.0, 0.5)
+    for path in (HoldPath(p, v, rng.normal(0, 0.1, b)), BrakePath(p, v, np.full(b, 0.45), np.full(b, 2.2), 0.5)):
+        new = polygon_clearance(path, vertices, vmask, taus)
+        old = ref.path_polygon_clearance(path, vertices, vmask, taus)
+        for i in (0, 2, 3):  # distance, direction, nearest point
+            np.testing.assert_allclose(new[i], old[i], rtol=1e-12, atol=1e-9, err_msg=f"output {i}")
+        np.testing.assert_array_equal(new[1], old[1])  # tau*
+        np.testing.assert_array_equal(new[4], old[4])  # usable
+        assert (new[0][new[4]] < 0).any()  # some predicted entries
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_hull_polygon_clearance_matches_reference(seed):
     rng = np.random.default_rng(seed)
     b = 32
     vertices, counts = random_polygons(rng, b, 5, 12)
@@ -133,13 +229,13 @@ def test_polygon_clearance_matches_reference(seed):
     position[:4] = vertices[:4, 0, 0] + 1.0  # hull corners inside a polygon: negative clearance
     length, beam = rng.uniform(3, 40, b), rng.uniform(1, 10, b)
     for kwargs in ({}, dict(bounds=bounds, reach=0.0), dict(bounds=bounds, reach=100.0)):
-        new = polygon_clearance(position, heading, length, beam, vertices, counts, **kwargs)
+        new = hull_polygon_clearance(position, heading, length, beam, vertices, counts, **kwargs)
         assert_same(new, ref.polygon_clearance(position, heading, length, beam, vertices, counts, **kwargs),
                     close=(1,))
         assert (new[0] < 0).any() and np.isinf(new[0]).any()
     args = (position, heading, length, beam, vertices, counts)
-    assert_batch_independent(polygon_clearance, args, reach=50.0)
-    empty = polygon_clearance(position, heading, length, beam, vertices[:, :0], counts[:, :0])
+    assert_batch_independent(hull_polygon_clearance, args, reach=50.0)
+    empty = hull_polygon_clearance(position, heading, length, beam, vertices[:, :0], counts[:, :0])
     assert_same(empty, ref.polygon_clearance(position, heading, length, beam, vertices[:, :0], counts[:, :0]))
 
 

@@ -1,4 +1,4 @@
-"""Analytic checks of the hydrodynamic model and of the core's use of it (issue #2, §5)."""
+"""Analytic checks of the hydrodynamic model (Fossen 2021, Ch. 6) and of the core's use of it."""
 
 import mujoco
 import numpy as np
@@ -70,13 +70,13 @@ def run_world(vessel="otter", shaft=(80.0, 80.0), seconds=30.0, current=None, nu
     config = WorldConfig(current=current or CurrentConfig())
     world = World([get_vessel(vessel)], num_sims=num_sims, config=config)
     for _ in range(int(round(seconds / world.control_dt))):
-        world.step(shaft_speed=np.array(shaft))
+        world.step(shaft_speed=np.tile(shaft, (num_sims, 1, 1)))
     return world
 
 
 @pytest.mark.parametrize("vessel", ["otter", "ferry"])
 def test_steady_surge_speed_closed_form(vessel):
-    # Equal shaft speeds, no current: D u = 2 k n^2, so u = 2 k n^2 / X_u (issue #2).
+    # Equal shaft speeds, no current: D u = 2 k n^2, so u = 2 k n^2 / X_u.
     p = get_vessel(vessel)
     n = 0.8 * p.n_max
     world = run_world(vessel, (n, n), seconds=60.0 * np.sqrt(p.length / 2))
@@ -90,7 +90,7 @@ def test_shaft_speed_reaches_63_percent_at_time_constant():
     p = get_vessel("heavy")  # T_n = 0.5 s = 5 control steps
     world = World([p])
     for _ in range(5):
-        world.step(shaft_speed=np.array([100.0, -100.0]))
+        world.step(shaft_speed=np.array([[[100.0, -100.0]]]))
     np.testing.assert_allclose(world.shaft_speed()[0, 0], [100 * (1 - np.exp(-1)), -100 * (1 - np.exp(-1))],
                                rtol=1e-9)
 
@@ -105,7 +105,7 @@ def test_uniform_current_carries_stopped_vessel_at_current_velocity():
     world = World([get_vessel("otter")], config=WorldConfig(current=current))
     world.reset(nu=np.array([*(0.8 * np.array([np.cos(np.deg2rad(30)), np.sin(np.deg2rad(30))])), 0.0]))
     for _ in range(100):
-        world.step(shaft_speed=np.zeros(2))
+        world.step(shaft_speed=np.zeros((1, 1, 2)))
     np.testing.assert_allclose(world.ground_velocity()[0, 0], expected, atol=1e-12)
     np.testing.assert_allclose(world.eta()[0, 0, :2], expected * 10.0, atol=1e-9)
 

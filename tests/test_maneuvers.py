@@ -8,6 +8,7 @@ import pytest
 
 from usv_mj.cli import main
 from usv_mj.sim.maneuvers import TrialSpec, run_trial
+from usv_mj.sim.model import PhysicsConfig
 from usv_mj.vessels import get_vessel
 
 KEYS = {
@@ -53,6 +54,31 @@ def test_heavy_overshoots_more_than_otter():
     assert heavy["t_first_execute"] > otter["t_first_execute"]
 
 
+def test_zigzag_overshoot_does_not_depend_on_the_decision_rate():
+    # The switch happens where the heading crosses +-A (ITTC 7.5-04-02-01 §2.2.2), not at a decision step:
+    # the tasks' 10 Hz (0.02 s sub-steps) and a 100 Hz decision rate (0.01 s sub-steps) give the same
+    # overshoots. Deciding at the 10 Hz step instead made the Otter's first overshoot 5.0 deg against 3.7 deg.
+    vessels = [get_vessel("otter"), get_vessel("heavy")]
+    rates = [PhysicsConfig(timestep=0.02, control_timestep=0.1), PhysicsConfig(timestep=0.01, control_timestep=0.01)]
+    ten_hz, hundred_hz = (run_trial(TrialSpec("zigzag", physics=physics), vessels) for physics in rates)
+    for slow, fast in zip(ten_hz, hundred_hz):
+        for key in ("first_overshoot_deg", "second_overshoot_deg"):
+            assert slow.metrics[key] == pytest.approx(fast.metrics[key], abs=0.05), (slow.vessel, key)
+        assert slow.metrics["t_first_execute"] == pytest.approx(fast.metrics["t_first_execute"], abs=0.005)
+    # The trajectory is sampled at the decision period; the heading change there reaches +A at the execute.
+    assert np.diff(ten_hz[0].trajectory["t"][:3]) == pytest.approx([0.1, 0.1])
+    assert np.diff(hundred_hz[0].trajectory["t"][:3]) == pytest.approx([0.01, 0.01])
+
+
+def test_zigzag_overshoot_is_froude_invariant():
+    # Independent reference: the usv16 is the Otter Froude-scaled by 8, so its zig-zag is the Otter's in time
+    # scaled by sqrt(8) and its overshoot angles are the Otter's (the sub-step, 0.02 s for both, is not scaled).
+    otter, usv16 = run_trial(TrialSpec("zigzag"), [get_vessel("otter"), get_vessel("usv16")])
+    for key in ("first_overshoot_deg", "second_overshoot_deg"):
+        assert usv16.metrics[key] == pytest.approx(otter.metrics[key], abs=0.05), key
+    assert usv16.metrics["t_first_execute"] == pytest.approx(np.sqrt(8) * otter.metrics["t_first_execute"], rel=0.01)
+
+
 def test_drift_follows_the_current(capsys):
     main(["maneuver", "drift", "--vessel", "workboat", "--current-speed", "1.2", "--current-direction", "135",
           "--json"])
@@ -90,7 +116,7 @@ def test_all_writes_a_run_folder(tmp_path, capsys):
     [
         (["maneuver", "speed", "--action", "2", "0"], "action"),
         (["maneuver", "zigzag", "--angle", "120"], "angle_deg = 120.0 must be in"),
-        (["maneuver", "drift", "--current-speed", "-1"], "current_speed"),
+        (["maneuver", "drift", "--current-speed", "-1"], "--current-speed: must be a finite number in [0, 5] m/s"),
         (["maneuver", "speed", "--duration", "nan"], "duration"),
     ],
 )

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import reference_hydrodynamics as ref
 
-from usv_mj import frames
+from usv_mj.geometry import wrap_pi
 from usv_mj.sim import hydrodynamics, rng
 from usv_mj.sim.currents import CurrentConfig, CurrentField
 from usv_mj.sim.hydrodynamics import HullArrays
@@ -238,10 +238,10 @@ def test_sensor_reading_matches_reference():
     np.testing.assert_array_equal(sensors._draws, old._draws)
 
 
-def test_wrap_in_the_sensor_kernel_is_frames_wrap_pi():
+def test_wrap_in_the_sensor_kernel_is_geometry_wrap_pi():
     config = SensorConfig(sigma_position=0.0, sigma_heading_deg=0.0, latency=(0.0, 0.0))
     sensors = Sensors(config, 1, 1, 0.1)
     angles = np.concatenate([np.linspace(-40.0, 40.0, 2001), np.pi * np.arange(-9, 10), [np.nextafter(np.pi, 0)]])
     for angle in angles:
         sensors.record(np.array([[[0.0, 0.0, angle]]]), np.zeros((1, 1, 3)))
-        assert sensors.read().eta[0, 0, 2] == frames.wrap_pi(angle)
+        assert sensors.read().eta[0, 0, 2] == wrap_pi(angle)

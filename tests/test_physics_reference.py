@@ -1,7 +1,7 @@
 """The MuJoCo core against an independent integration of the same Fossen equations (scipy DOP853).
 
 Reference: tests/reference_fossen.py, written separately with full matrices as in Fossen (2021).
-Criterion (issue #2): position error <= 0.1 m after 120 s at the default 0.01 s sub-step.
+Criterion: position error <= 0.1 m after 120 s at the default 0.01 s sub-step.
 """
 
 import numpy as np
@@ -28,7 +28,7 @@ def simulate_mujoco(vessel, current=None, duration=120.0):
     world = World([vessel], num_sims=1, config=config)
     steps = int(round(duration / world.control_dt))
     for k in range(steps):
-        world.step(shaft_speed=np.array(command(k * world.control_dt)))
+        world.step(shaft_speed=np.array([[command(k * world.control_dt)]]))
     return world.eta()[0, 0], world.nu()[0, 0]
 
 
@@ -61,7 +61,7 @@ def test_substep_is_second_order():
     for dt in (0.05, 0.025):
         world = World([vessel], config=WorldConfig(physics=PhysicsConfig(timestep=dt)))
         for k in range(600):
-            world.step(shaft_speed=np.array(command(k * 0.1)))
+            world.step(shaft_speed=np.array([[command(k * 0.1)]]))
         eta = world.eta()[0, 0]
         errors.append(np.hypot(eta[0] - states[-1][0], eta[1] - states[-1][1]))
     assert errors[0] / errors[1] > 3.2, errors

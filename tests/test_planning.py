@@ -100,9 +100,9 @@ def random_circles(rng: np.random.Generator, k: int, size: float, keep_clear: li
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"resolution": 0.0}, r"resolution must be a finite number > 0 m, got 0\.0"),
-        ({"resolution": float("nan")}, r"resolution must be a finite number > 0 m"),
-        ({"safety_margin": -1.0}, r"safety_margin must be a finite number >= 0 m, got -1\.0"),
+        ({"resolution": 0.0}, r"OccupancyGridConfig\.resolution must be a finite number in \(0, inf\) m, got 0\.0"),
+        ({"resolution": float("nan")}, r"OccupancyGridConfig\.resolution must be a finite number .*got nan"),
+        ({"safety_margin": -1.0}, r"OccupancyGridConfig\.safety_margin must be a finite number in \[0, inf\) m"),
     ],
 )
 def test_config_rejects_out_of_range(kwargs, match):

@@ -1,5 +1,8 @@
 """Headless episode videos (eval.render, usv-mj render): H.264 MP4 out, overlays where the camera says.
 
+Tests that draw frames take the ``record`` fixture, which needs the ``gl`` fixture (tests/conftest.py): they
+skip, with the reason, where no offscreen OpenGL context can be made.
+
 A hand-built 20-step episode: the ego (usv16) heads north at 5 m/s from the origin, a workboat crosses from
 starboard heading west, one circle obstacle and one concave polygon, two waypoints, TRG edges ego-workboat and
 ego-circle, and the CBF shield active on steps 8-12 with a barrier around the workboat.
@@ -67,11 +70,8 @@ def make_record(**meta_overrides) -> EpisodeRecord:
 
 
 @pytest.fixture(scope="module")
-def record() -> EpisodeRecord:
-    try:
-        render_frame(make_record(), 0, RenderOptions(width=32, height=32, overlays=False))
-    except RuntimeError as error:
-        pytest.skip(f"no OpenGL context for offscreen rendering on this machine: {error}")
+def record(gl) -> EpisodeRecord:
+    """The hand-built episode; every test that draws takes it, so all of them skip together without OpenGL."""
     return make_record()
 
 
@@ -232,7 +232,7 @@ class TestCli:
         assert load_episode(episode).num_steps == STEPS
 
     @pytest.mark.parametrize(("setup", "message"), [
-        ("missing", "no episode file at"),
+        ("missing", "argument EPISODE.npz: no file"),
         ("garbage", "is not a usv-mj episode: not an .npz"),
         ("not_episode", "is not a usv-mj episode: missing"),
     ])

@@ -79,9 +79,9 @@ def test_numpy_and_list_inputs_normalise_to_equal_specs():
 INVALID = [
     (lambda: TrafficSpec("workboat", (1, 1), 0.0, 3.0, aggressiveness=1.5),
      r"TrafficSpec\.aggressiveness must be a finite number in \[0, 1\], got 1\.5"),
-    (lambda: TrafficSpec("submarine", (1, 1), 0.0, 3.0), r"TrafficSpec\.vessel must be one of otter, heavy"),
+    (lambda: TrafficSpec("submarine", (1, 1), 0.0, 3.0), r"TrafficSpec\.vessel must be one of \('otter', 'heavy'"),
     (lambda: TrafficSpec("workboat", (1, 1), 0.0, 3.0, behaviour="pirate"),
-     r"TrafficSpec\.behaviour must be one of compliant, aggressive, erratic, adversarial, got 'pirate'"),
+     r"TrafficSpec\.behaviour must be one of \('compliant', 'aggressive', 'erratic', 'adversarial'.*\), got 'pirate'"),
     (lambda: TrafficSpec("workboat", (1, 1), 0.0, 3.0, encounter="tailgating"), r"TrafficSpec\.encounter must be"),
     (lambda: TrafficSpec("workboat", (1, 1), 0.0, 30.0), r"TrafficSpec\.speed must be .* \[0, 11\.3\d*\] m/s"),
     (lambda: TrafficSpec("workboat", (1, 1), 0.0, 3.0, intercept=(5, 5)),
@@ -94,8 +94,8 @@ INVALID = [
     (lambda: MapSpec(polygons=(((0, 0), (1, 1)),)), r"MapSpec\.polygons\[0\] must be at least 3"),
     (lambda: small_spec(ego=EgoSpec("usv16", (1200.0, 5.0), 0.0, 6.0, (980.0, 500.0))),
      r"ScenarioSpec\.ego\.start \[1200\.0, 5\.0\] m is outside the map \(north in \[0, 1000\] m"),
-    (lambda: small_spec(tier=4), r"ScenarioSpec\.tier must be an integer in 1\.\.3, got 4"),
-    (lambda: small_spec(seed=-1), r"ScenarioSpec\.seed must be an integer >= 0"),
+    (lambda: small_spec(tier=4), r"ScenarioSpec\.tier must be an integer in \[1, 3\], got 4"),
+    (lambda: small_spec(seed=-1), r"ScenarioSpec\.seed must be an integer in \[0, inf\), got -1"),
     (lambda: small_spec(reference_path=((30.0, 500.0), (980.0, 500.0))),
      r"reference_path first waypoint .* must equal ego\.start"),
     (lambda: small_spec(traffic=(TrafficSpec("workboat", (-5.0, 3.0), 0.0, 3.0),)),
@@ -126,7 +126,7 @@ def test_invalid_specs_name_the_field_and_range(make, message):
 def test_load_reports_the_file(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({**small_spec().to_dict(), "tier": 0}))
-    with pytest.raises(ValueError, match=r"bad\.json: ScenarioSpec\.tier must be an integer in 1\.\.3"):
+    with pytest.raises(ValueError, match=r"bad\.json: ScenarioSpec\.tier must be an integer in \[1, 3\]"):
         ScenarioSpec.load(bad)
 
 
@@ -313,14 +313,14 @@ def test_every_distribution_generates_valid_scenarios(name):
     if name == "task_heavy":
         assert all(v.speed <= 20.0 * KNOT * config.speed_scale + 1e-9 for s in specs for v in s.traffic)
     if name == "edge_cases":
-        assert [s.events[0].kind for s in specs] == list(D.EDGE_CASE_KINDS)
+        assert [s.events[0].kind for s in specs] == list(config.edge_cases)
 
 
 def test_edge_case_constructions():
     swerve, ghost = generate("edge_cases", 4, 3), generate("edge_cases", 5, 3)
     event = swerve.events[0]
     vessel = swerve.traffic[event.vessel]
-    assert vessel.behaviour == "adversarial" and 80.0 <= vessel.miss_distance <= 150.0
+    assert vessel.behaviour == "aggressive" and 80.0 <= vessel.miss_distance <= 150.0
     assert vessel.onset_time_s < event.time_s < vessel.intercept_time_s and vessel.speed / KNOT >= 16.0
     event = ghost.events[0]
     vessel, (cn, ce, r) = ghost.traffic[event.vessel], ghost.static_map.circles[event.occluder]

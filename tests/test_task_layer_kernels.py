@@ -1,40 +1,26 @@
-"""The compiled task layer against its former numpy code (tests/reference_task_*.py), on random inputs.
+"""The compiled task layer against independent references written here from first principles.
 
-Covered: the encounter tracker (latching, release, invalid slots, no relative motion, an own ship per pair),
-the traffic autopilot, behaviours and geometry, the observation, the COLREGs reward term, the compliance
-recorder and whole task steps. Discrete results (codes, verdicts, decisions) must agree exactly; numbers to
-round-off (the kernels use sqrt(x² + y²) where numpy used hypot, and sum in another order).
+Covered: the encounter tracker's CPA against the closed form, ground velocity against R(psi) nu, the intercept
+course against its defining equation, waypoint advance against the step rule written out, the observation of a
+hand-built scene against body-frame geometry computed by hand, every observation element changing over an
+episode, and a sim stepping bit-identically alone and in a batch *through* auto-resets (mujoco.batch's
+``test_lockstep`` pattern).
 """
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import math
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-
-import reference_task_env as ref_env
-import reference_task_layer as ref
-
-from usv_mj.colregs import ColregsConfig, ComplianceRecorder, EncounterTracker
-from usv_mj.tasks import MaritimeEnv, rewards, task_config
+from usv_mj.colregs import Encounter, EncounterTracker
+from usv_mj.geometry import ground_velocity
+from usv_mj.scenarios import EgoSpec, MapSpec, ScenarioSpec, TrafficSpec
+from usv_mj.tasks import MaritimeEnv, task_config
 from usv_mj.tasks.ego_state import advance_waypoints, vessel_ranges
-from usv_mj.tasks.observations import encode
-from usv_mj.traffic import (
-    Autopilot,
-    AutopilotConfig,
-    BehaviorConfig,
-    TrafficBehavior,
-    ground_velocity,
-    intercept_course,
-)
-from usv_mj.tasks.trg import attention_adjacency
-
-RTOL, ATOL = 1e-12, 1e-9
+from usv_mj.traffic import BehaviorConfig, TrafficBehavior, intercept_course
+from usv_mj.vessels import get_vessel
 
 
 def moving_targets(rng, num_envs, num_targets, steps, dt=1.0):
@@ -54,164 +40,99 @@ def moving_targets(rng, num_envs, num_targets, steps, dt=1.0):
         p_own, p_tgt = p_own + v_own * dt, p_tgt + v_tgt * dt
 
 
-def assert_same_tracker(new, old):
-    np.testing.assert_array_equal(new.state, old.state)
-    for name in ("tcpa", "dcpa", "range"):
-        np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=RTOL, atol=ATOL)
-
-
 # ------------------------------------------------------------------------------------------------------------
-# Encounter tracker.
+# Encounter tracker, ground velocity, intercept course.
 
-def test_tracker_matches_the_reference_through_latching_and_release():
+def test_tracker_cpa_equals_the_closed_form_on_straight_tracks():
+    """tcpa = -(r . w) / |w|^2, dcpa = |r + w tcpa|, range = |r| (r, w relative position and velocity); with no
+    relative motion tcpa = inf and dcpa = range. Every encounter type latches at some point of the run."""
     rng = np.random.default_rng(0)
-    new, old = EncounterTracker(64, 6), ref.ReferenceEncounterTracker(64, 6)
+    tracker = EncounterTracker(64, 6)
     seen = set()
-    for step, args in enumerate(moving_targets(rng, 64, 6, 400)):
-        valid = rng.random((64, 6)) < 0.95  # slots drop out now and then: reset to NONE
-        state = new.update(*args, valid=valid)
-        np.testing.assert_array_equal(state, old.update(*args, valid=valid))
-        assert_same_tracker(new, old)
+    for p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt in moving_targets(rng, 64, 6, 300):
+        state = tracker.update(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt)
+        r, w = p_tgt - p_own[:, None], v_tgt - v_own[:, None]
+        ww = (w**2).sum(-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tcpa = np.where(ww > 0, -(r * w).sum(-1) / ww, np.inf)
+        dcpa = np.linalg.norm(r + w * np.where(np.isfinite(tcpa), tcpa, 0.0)[..., None], axis=-1)
+        np.testing.assert_allclose(tracker.range, np.hypot(r[..., 0], r[..., 1]), rtol=1e-12)
+        np.testing.assert_allclose(tracker.tcpa[:, 1:], tcpa[:, 1:], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(tracker.dcpa, dcpa, rtol=1e-9, atol=1e-6)
+        assert np.isinf(tracker.tcpa[:, 0]).all()
         seen |= set(np.unique(state).tolist())
-        if step == 200:
-            mask = np.arange(64) % 3 == 0
-            new.reset(mask), old.reset(mask)
-    assert seen == set(range(6))  # every encounter type latched at some point
-    assert np.isinf(new.tcpa[:, 0]).all()  # no relative motion
-
-
-def test_tracker_without_valid_mask_and_with_broadcast_targets():
-    rng = np.random.default_rng(1)
-    new, old = EncounterTracker(16, 4), ref.ReferenceEncounterTracker(16, 4)
-    for p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt in moving_targets(rng, 16, 4, 100):
-        args = (p_own, psi_own, v_own, p_tgt[:, :1], psi_tgt[:, :1], v_tgt)  # one target position for all
-        np.testing.assert_array_equal(new.update(*args), old.update(*args))
-        assert_same_tracker(new, old)
+    assert seen == {int(e) for e in Encounter}
 
 
 def test_tracker_with_an_own_ship_per_pair_equals_one_env_per_pair():
-    """Each traffic vessel against the ego, (B, V) pairs, as the former (B V, 1) layout of the behaviour."""
+    """Each traffic vessel against the ego, (B, V) pairs, equals B V trackers of one pair each."""
     rng = np.random.default_rng(2)
     b, v = 32, 5
-    new, old = EncounterTracker(b, v), ref.ReferenceEncounterTracker(b * v, 1)
+    paired, flat = EncounterTracker(b, v), EncounterTracker(b * v, 1)
     for p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt in moving_targets(rng, b, v, 300):
         # own = the targets (every slot), target = the "own" ship of each env (the ego)
-        state = new.update(p_tgt, psi_tgt, v_tgt, p_own[:, None], psi_own[:, None], v_own[:, None])
-        flat = old.update(p_tgt.reshape(-1, 2), psi_tgt.reshape(-1), v_tgt.reshape(-1, 2),
-                          np.repeat(p_own, v, 0)[:, None], np.repeat(psi_own, v, 0)[:, None],
-                          np.repeat(v_own, v, 0)[:, None])
-        np.testing.assert_array_equal(state, flat.reshape(b, v))
-        np.testing.assert_allclose(new.dcpa, old.dcpa.reshape(b, v), rtol=RTOL, atol=ATOL)
+        state = paired.update(p_tgt, psi_tgt, v_tgt, p_own[:, None], psi_own[:, None], v_own[:, None])
+        single = flat.update(p_tgt.reshape(-1, 2), psi_tgt.reshape(-1), v_tgt.reshape(-1, 2),
+                             np.repeat(p_own, v, 0)[:, None], np.repeat(psi_own, v, 0)[:, None],
+                             np.repeat(v_own, v, 0)[:, None])
+        np.testing.assert_array_equal(state, single.reshape(b, v))
+        np.testing.assert_array_equal(paired.dcpa, flat.dcpa.reshape(b, v))
 
 
-# ------------------------------------------------------------------------------------------------------------
-# Traffic: geometry, autopilot, behaviours.
-
-def test_ground_velocity_and_intercept_course_match_the_reference():
+def test_ground_velocity_is_the_body_velocity_rotated_by_the_heading():
+    """Fossen (2021) eq. 2.40 in 3 DOF: [n_dot, e_dot] = R(psi) [u, v]."""
     rng = np.random.default_rng(3)
     eta, nu = rng.normal(size=(7, 5, 3)) * [100.0, 100.0, 3.0], rng.normal(size=(7, 5, 3))
-    np.testing.assert_array_equal(ground_velocity(eta, nu), ref.ground_velocity(eta, nu))
-    p_own, p_tgt = rng.uniform(-500, 500, (200, 2)), rng.uniform(-500, 500, (200, 2))
-    v_tgt, speed = rng.uniform(-8, 8, (200, 2)), rng.uniform(0, 8, 200)
-    speed[:20] = np.hypot(*v_tgt[:20].T)  # |v_tgt| = U: the linear case
-    speed[20:30] = 0.0  # floored at 1e-6 m/s
-    p_tgt[30:35] = p_own[30:35]  # zero range
-    for args in ((p_own, speed, p_tgt, v_tgt, 120.0), (p_own, 5.0, p_tgt, v_tgt, 30.0),
-                 (np.zeros(2), 10.0, np.array([0.0, 100.0]), np.array([6.0, 0.0]), 120.0)):
-        np.testing.assert_allclose(intercept_course(*args), ref.intercept_course(*args), rtol=RTOL, atol=1e-12)
+    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
+    expected = np.stack([c * nu[..., 0] - s * nu[..., 1], s * nu[..., 0] + c * nu[..., 1]], -1)
+    np.testing.assert_allclose(ground_velocity(eta, nu), expected, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("config", [AutopilotConfig(), AutopilotConfig(track_course_over_ground=True)])
-def test_autopilot_matches_the_reference_over_many_steps(config):
+def test_intercept_course_meets_the_target_where_an_intercept_exists():
+    """The course c and the root t satisfy p_own + U t (cos c, sin c) = p_tgt + v_tgt t: with U faster than the
+    target an intercept always exists, and the target's position at the intercept lies on the course line at
+    distance U t."""
     rng = np.random.default_rng(4)
-    shape = (16, 6)
-    length, max_speed = rng.uniform(2, 60, shape), rng.uniform(2, 10, shape)
-    new, old = Autopilot(length, max_speed, config), ref.ReferenceAutopilot(length, max_speed, config)
-    for _ in range(200):
-        eta = np.concatenate([rng.uniform(-100, 100, (*shape, 2)), rng.uniform(-4, 4, (*shape, 1))], -1)
-        nu = rng.normal(size=(*shape, 3)) * [3.0, 0.5, 0.1]
-        course, speed = rng.uniform(-4, 4, shape), rng.uniform(-2, 12, shape)  # speeds beyond [0, u_max]
-        course[0] = eta[0, :, 2] + 0.05  # within the integral zone
-        active = rng.random(shape) < 0.8
-        np.testing.assert_allclose(new(eta, nu, course, speed, active), old(eta, nu, course, speed, active),
-                                   rtol=RTOL, atol=1e-12)
-        np.testing.assert_allclose(new.heading_integral, old.heading_integral, rtol=RTOL, atol=1e-12)
-        np.testing.assert_allclose(new.speed_integral, old.speed_integral, rtol=RTOL, atol=1e-12)
-    assert (new.heading_integral != 0).any() and (new.speed_integral != 0).any()
-
-
-def behavior_pair(config, num_sims=24, num_vessels=6, seed=5):
-    rng = np.random.default_rng(seed)
-    shape = (num_sims, num_vessels)
-    kwargs = {"archetype": rng.integers(0, 4, shape), "aggressiveness": rng.uniform(0, 1, shape),
-              "course": rng.uniform(-np.pi, np.pi, shape), "speed": rng.uniform(0, 6, shape),
-              "max_speed": rng.uniform(4, 8, shape), "config": config, "seed": seed, "control_dt": 0.5}
-    kwargs["speed"][:, 1] = 0.0  # zero speed: no relative motion against a resting ego
-    return TrafficBehavior(**kwargs), ref.ReferenceTrafficBehavior(**kwargs), rng
-
-
-@pytest.mark.parametrize("config", [
-    BehaviorConfig(erratic_mean_interval_s=5.0),
-    BehaviorConfig(violation="toward", stand_on_action_range_m=400.0, adversarial_speed="nominal"),
-])
-def test_behavior_matches_the_reference_on_random_traffic(config):
-    """Vessels follow their commands kinematically; every archetype, encounter and alteration appears."""
-    new, old, rng = behavior_pair(config)
-    b, v = new.shape
-    eta = np.concatenate([rng.uniform(-600, 600, (b, v, 2)), rng.uniform(-np.pi, np.pi, (b, v, 1))], -1)
-    nu = np.zeros((b, v, 3))
-    nu[:, 0, 0], nu[:, 1:, 0] = rng.uniform(0, 4, b), new.speed[:, 1:]
-    nu[:5, 0, 0] = 0.0  # a resting ego
-    seen_codes, altered = set(), False
-    for step in range(300):
-        course, speed = new.step(eta, nu)
-        course_ref, speed_ref = old.step(eta, nu)
-        np.testing.assert_allclose(course, course_ref, rtol=RTOL, atol=1e-12)
-        np.testing.assert_allclose(speed, speed_ref, rtol=RTOL, atol=1e-12)
-        for name in ("encounter", "violating"):
-            np.testing.assert_array_equal(getattr(new, name), getattr(old, name))
-        for name in ("alteration", "course_offset", "speed_factor"):
-            np.testing.assert_allclose(getattr(new, name), getattr(old, name), rtol=RTOL, atol=1e-12)
-        np.testing.assert_allclose(new.range_to_ego, old.range_to_ego, rtol=RTOL)
-        seen_codes |= set(np.unique(new.encounter).tolist())
-        altered |= bool((new.alteration > 0).any())
-        heading = course.copy()
-        eta = eta + 0.5 * np.stack([speed * np.cos(heading), speed * np.sin(heading), np.zeros_like(speed)], -1)
-        eta[..., 2], nu[..., 0] = heading, speed
-        if step == 150:
-            new.reset([0, 3]), old.reset([0, 3])
-    assert len(seen_codes) >= 5 and altered
+    p_own, p_tgt = rng.uniform(-500, 500, (200, 2)), rng.uniform(-500, 500, (200, 2))
+    v_tgt = rng.uniform(-4, 4, (200, 2))
+    speed = np.hypot(*v_tgt.T) + rng.uniform(0.5, 4.0, 200)
+    course = intercept_course(p_own, speed, p_tgt, v_tgt, 1e6)
+    r = p_tgt - p_own
+    a, b, c = (v_tgt**2).sum(1) - speed**2, 2 * (r * v_tgt).sum(1), (r**2).sum(1)
+    t = (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)  # a < 0: the one positive root
+    meet = p_tgt + v_tgt * t[:, None]
+    heading = np.stack([np.cos(course), np.sin(course)], -1)
+    np.testing.assert_allclose(p_own + speed[:, None] * t[:, None] * heading, meet, rtol=1e-9, atol=1e-6)
 
 
 def test_behavior_takes_known_ground_velocities():
-    new, _, rng = behavior_pair(BehaviorConfig())
-    b, v = new.shape
+    def behavior():
+        rng = np.random.default_rng(5)
+        shape = (24, 6)
+        return TrafficBehavior(archetype=rng.integers(0, 4, shape), aggressiveness=rng.uniform(0, 1, shape),
+                               course=rng.uniform(-np.pi, np.pi, shape), speed=rng.uniform(0, 6, shape),
+                               max_speed=rng.uniform(4, 8, shape), config=BehaviorConfig(), seed=5,
+                               control_dt=0.5), rng
+
+    given, rng = behavior()
+    derived, _ = behavior()
+    b, v = given.shape
     eta = np.concatenate([rng.uniform(-600, 600, (b, v, 2)), rng.uniform(-np.pi, np.pi, (b, v, 1))], -1)
     nu = rng.normal(size=(b, v, 3))
-    twin, _, _ = behavior_pair(BehaviorConfig())
     for _ in range(20):
-        expected = twin.step(eta, nu)
-        np.testing.assert_array_equal(new.step(eta, nu, ground_velocity(eta, nu)), expected)
+        expected = derived.step(eta, nu)
+        np.testing.assert_array_equal(given.step(eta, nu, ground_velocity(eta, nu)), expected)
     with pytest.raises(ValueError, match="velocity must have shape"):
-        new.step(eta, nu, np.zeros((b, v, 3)))
+        given.step(eta, nu, np.zeros((b, v, 3)))
 
 
 # ------------------------------------------------------------------------------------------------------------
-# Task layer: reward term, recorder, observation, whole steps.
+# Waypoints and ranges.
 
-def test_colregs_reward_matches_the_reference():
-    rng = np.random.default_rng(6)
-    config = rewards.RewardConfig()
-    for _ in range(50):
-        code = rng.integers(0, 6, (64, 12)).astype(np.int8)
-        code[:8] = 0  # no encounter: 0
-        yaw_rate, ranges = rng.normal(0, 0.1, 64), rng.uniform(0, 300, (64, 12))
-        np.testing.assert_allclose(rewards.colregs(code, yaw_rate, ranges, config),
-                                   ref_env.colregs(code, yaw_rate, ranges, config), rtol=1e-12, atol=1e-15)
-
-
-def test_waypoints_advance_like_the_former_step():
-    """advance_waypoints against the former lines of MaritimeEnv.step (ReferenceMaritimeEnv.step)."""
+def test_waypoints_advance_by_the_step_rule():
+    """advance_waypoints against the rule written out: move to the next waypoint when within the radius of the
+    current one (not past the last); the progress distance before the step is measured to the new target;
+    the goal is the last waypoint within the radius; the path length sums the step lengths."""
     rng = np.random.default_rng(10)
     b, m, radius = 32, 5, 40.0
     waypoints = np.cumsum(rng.uniform(20.0, 120.0, (b, m, 2)), axis=1)
@@ -228,14 +149,14 @@ def test_waypoints_advance_like_the_former_step():
         before, goal = advance_waypoints(position, previous, waypoints, num_waypoints, index, distance, path_length,
                                          radius)
 
-        def former(p, k):  # MaritimeEnv._waypoint_distance with the waypoint index k
+        def to_waypoint(p, k):
             return np.linalg.norm(waypoints[np.arange(b), k] - p, axis=-1)
 
         old_length += np.linalg.norm(position - previous, axis=-1)
-        advance = (former(position, old_index) < radius) & (old_index < num_waypoints - 1)
+        advance = (to_waypoint(position, old_index) < radius) & (old_index < num_waypoints - 1)
         old_index = old_index + advance
-        old_before = np.where(advance, former(previous, old_index), old_distance)
-        old_distance = former(position, old_index)
+        old_before = np.where(advance, to_waypoint(previous, old_index), old_distance)
+        old_distance = to_waypoint(position, old_index)
         old_goal = (old_index == num_waypoints - 1) & (old_distance < radius)
         np.testing.assert_array_equal(index, old_index)
         np.testing.assert_array_equal(goal, old_goal)
@@ -245,82 +166,131 @@ def test_waypoints_advance_like_the_former_step():
     assert goals > 0 and (index == num_waypoints - 1).all()
 
 
-def test_vessel_ranges_equal_the_former_norm():
+def test_vessel_ranges_are_centre_distances_to_the_ego():
     eta = np.random.default_rng(11).normal(size=(9, 5, 3)) * 500.0
-    np.testing.assert_array_equal(vessel_ranges(eta), np.linalg.norm(eta[:, 1:, :2] - eta[:, :1, :2], axis=-1))
+    expected = np.hypot(eta[:, 1:, 0] - eta[:, :1, 0], eta[:, 1:, 1] - eta[:, :1, 1])
+    np.testing.assert_allclose(vessel_ranges(eta), expected, rtol=1e-15)
 
 
-def test_recorder_judges_like_the_reference():
-    rng = np.random.default_rng(7)
-    config = ColregsConfig()
-    tracker = EncounterTracker(24, 4, config)
-    new, old = ComplianceRecorder(24, 4, config), ref_env.ReferenceComplianceRecorder(24, 4, config)
-    for step, (p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt) in enumerate(moving_targets(rng, 24, 4, 300)):
-        code = tracker.update(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt)
-        args = (step * 1.0, code, p_own, psi_own, v_own, p_tgt, psi_tgt)
-        assert new.record(*args) == old.record(*args)
-    assert new.finish() == old.finish()
-    assert len(new.records) > 10 and new.records == old.records
+# ------------------------------------------------------------------------------------------------------------
+# The observation of a hand-built scene.
+
+CIRCLE = (300.0, 450.0, 25.0)
 
 
-@pytest.fixture(scope="module")
-def busy():
-    from env import busy_scenarios
-
-    return busy_scenarios(4), task_config("port", max_traffic=12, max_obstacles=10, time_limit_s=40.0)
-
-
-@pytest.mark.parametrize("scene", ["busy", "edge_case"])
-def test_task_steps_match_the_reference(busy, scene):
-    """Traffic, trackers, waypoints, clearances, rewards and observations of whole steps, with auto-resets;
-    the edge cases add sudden swerves (adversarial intercepts), ghost vessels, sensor dropouts, current surges."""
-    scenarios, config = busy if scene == "busy" else (None, task_config("edge_case", time_limit_s=40.0))
-    new = MaritimeEnv(config, num_envs=6, seed=1, scenarios=scenarios)
-    old = ref_env.ReferenceMaritimeEnv(config, num_envs=6, seed=1, scenarios=scenarios)
-    assert isinstance(old.traffic.behavior, ref.ReferenceTrafficBehavior)
-    rng = np.random.default_rng(8)
-    for _ in range(420):  # past the 40 s time limit: every sim resets once
-        action = np.clip(np.array([0.0, 0.6]) + rng.normal(0.0, 0.4, (6, 2)), -1.0, 1.0)
-        a, b = new.step(action), old.step(action)
-        for key in a.observation:
-            np.testing.assert_allclose(a.observation[key], b.observation[key], rtol=1e-6, atol=1e-6, err_msg=key)
-        np.testing.assert_allclose(a.reward, b.reward, rtol=1e-12, atol=1e-12)
-        for key in a.terms:
-            np.testing.assert_allclose(a.terms[key], b.terms[key], rtol=1e-12, atol=1e-12, err_msg=key)
-        np.testing.assert_array_equal(a.terminated, b.terminated)
-        np.testing.assert_array_equal(a.truncated, b.truncated)
-        assert [e["outcome"] for e in a.episodes] == [e["outcome"] for e in b.episodes]
-        assert [e["encounters_judged"] for e in a.episodes] == [e["encounters_judged"] for e in b.episodes]
-        for tracker in ("ego_tracker", "true_tracker"):
-            np.testing.assert_array_equal(getattr(new, tracker).state, getattr(old, tracker).state)
-        np.testing.assert_array_equal(new.traffic.behavior.encounter, old.traffic.behavior.encounter)
-    assert new.episode.min() >= 1  # the auto-resets happened
-    assert (new.ego_tracker.state != 0).any()
+def scene_spec() -> ScenarioSpec:
+    """The ego heading 0.3 rad, a workboat coming south across its bow, one circle, a three-waypoint path."""
+    ego = EgoSpec(vessel="usv16", start=(300.0, 300.0), heading=0.3, speed=5.0, goal=(900.0, 500.0))
+    vessel = TrafficSpec(vessel="workboat", position=(650.0, 420.0), heading=math.pi, speed=4.0)
+    return ScenarioSpec(static_map=MapSpec(circles=(CIRCLE,)), ego=ego, traffic=(vessel,),
+                        reference_path=((300.0, 300.0), (360.0, 320.0), (900.0, 500.0)))
 
 
-def test_encode_matches_the_reference_with_invalid_slots(busy):
-    scenarios, config = busy
-    env = MaritimeEnv(config, num_envs=4, seed=2, scenarios=scenarios)
-    for _ in range(30):
-        env.step(np.tile([0.1, 0.7], (4, 1)))
-    perception, trg, code = env.perception, env.trg, env.ego_tracker.state
-    assert not trg.valid.all()
-    adjacency = attention_adjacency(trg)
-    a, b = encode(perception, trg, adjacency, env, code), ref_env.encode(perception, trg, adjacency, env, code)
-    assert a.keys() == b.keys()
-    for key in a:
-        assert a[key].dtype == b[key].dtype and a[key].shape == b[key].shape
-        np.testing.assert_allclose(a[key], b[key], rtol=1e-6, atol=1e-7, err_msg=key)
+def scene_env() -> MaritimeEnv:
+    config = task_config("open_ocean", max_traffic=1, max_obstacles=1, observe_truth=True, time_limit_s=60.0)
+    return MaritimeEnv(config, num_envs=1, seed=0, scenarios=[scene_spec()], auto_reset=False)
 
 
-def test_a_sim_steps_alike_alone_and_in_a_batch(busy):
-    scenarios, config = busy
-    batch = MaritimeEnv(config, num_envs=3, seed=4, scenarios=scenarios)
-    alone = MaritimeEnv(config, num_envs=1, seed=4, scenarios=scenarios, sim_ids=[2])
+def body(vector: np.ndarray, psi: float) -> np.ndarray:
+    """An NED vector in the body frame [ahead, starboard]: R(psi)^T v."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([c * vector[0] + s * vector[1], -s * vector[0] + c * vector[1]])
+
+
+def test_observation_of_a_hand_built_scene_is_its_geometry():
+    """The ego, task and entity features of the observation against the module docstring's definitions,
+    computed here from the true state (observe_truth: no noise) after a few steps."""
+    env = scene_env()
+    for _ in range(5):
+        observation = env.step(np.array([[0.2, 0.6]])).observation
+    eta, nu = env.world.eta()[0], env.world.nu()[0]
+    top_speed = get_vessel("usv16").max_speed
+    ego_velocity = np.array([math.cos(eta[0, 2]) * nu[0, 0] - math.sin(eta[0, 2]) * nu[0, 1],
+                             math.sin(eta[0, 2]) * nu[0, 0] + math.cos(eta[0, 2]) * nu[0, 1]])
+    psi = eta[0, 2]
+    shaft = env.world.shaft_speed()[0, 0] / get_vessel("usv16").n_max
+    expected_ego = [nu[0, 0] / top_speed, nu[0, 1] / top_speed, nu[0, 2] / math.radians(10.0), math.sin(psi),
+                    math.cos(psi), shaft[0], shaft[1], 0.2, 0.6]
+    np.testing.assert_allclose(observation["ego"][0], expected_ego, rtol=1e-5, atol=1e-6)
+
+    # Task: the waypoints are the path after the start; the ego, 30 m out, still heads for the first of two.
+    waypoint, previous, goal = np.array([360.0, 320.0]), np.array([300.0, 300.0]), np.array([900.0, 500.0])
+    offset, leg = waypoint - eta[0, :2], waypoint - previous
+    bearing = math.atan2(offset[1], offset[0]) - psi
+    cross = (leg[0] * (eta[0, 1] - previous[1]) - leg[1] * (eta[0, 0] - previous[0])) / np.linalg.norm(leg)
+    expected_task = [np.linalg.norm(offset) / 1000.0, math.sin(bearing), math.cos(bearing), cross / 100.0, 0.0,
+                     np.linalg.norm(goal - eta[0, :2]) / 1000.0]
+    np.testing.assert_allclose(observation["task"][0], expected_task, rtol=1e-5, atol=1e-6)
+
+    # Entities: ego, the workboat, the circle. Relative position and velocity in the body frame.
+    vessel_velocity = np.array([math.cos(eta[1, 2]) * nu[1, 0] - math.sin(eta[1, 2]) * nu[1, 1],
+                                math.sin(eta[1, 2]) * nu[1, 0] + math.cos(eta[1, 2]) * nu[1, 1]])
+    entities = observation["entities"][0]
+    assert observation["entity_mask"][0].tolist() == [True, True, True]
+    for k, (position, velocity, size, radius) in enumerate([
+            (eta[1, :2], vessel_velocity, get_vessel("workboat").length, 0.0),
+            (np.array(CIRCLE[:2]), np.zeros(2), 2 * CIRCLE[2], CIRCLE[2])], start=1):
+        r, w = position - eta[0, :2], velocity - ego_velocity
+        tcpa = -(r @ w) / (w @ w)
+        dcpa = max(np.linalg.norm(r + w * tcpa) - radius, 0.0)
+        kind = [0.0, 1.0, 0.0] if k == 1 else [0.0, 0.0, 1.0]
+        expected = [*body(r, psi) / 1000.0, *body(w, psi) / top_speed, size / 100.0, *kind,
+                    min(max(tcpa / 120.0, -1.0), 1.0) if tcpa > 0 else 1.0, min(dcpa / 1000.0, 1.0)]
+        np.testing.assert_allclose(entities[k, :10], expected, rtol=1e-5, atol=1e-6, err_msg=f"token {k}")
+    np.testing.assert_allclose(entities[0, :10], [0, 0, 0, 0, 16.0 / 100.0, 1, 0, 0, 0, 0], atol=1e-6)
+    assert entities[1, 10:].sum() == 1.0 and entities[2, 10:].sum() == 0.0  # one encounter code, vessels only
+
+
+def test_no_observation_element_is_constant_over_an_episode():
+    """Over one episode of the hand-built scene with varying commands, every element of ``ego`` and ``task``
+    and every moving feature (relative position, velocity, tcpa, dcpa) of the vessel and obstacle tokens
+    changes. Constant by definition, and not checked: the ego token's features relative to itself, sizes and
+    kind one-hots, and ``z_dyn`` (the episode's dynamics)."""
+    env = scene_env()
+    observations = [env.reset()]
+    for k in range(200):
+        t = 0.1 * k
+        action = np.array([[0.3 * math.sin(2 * math.pi * t / 6.0), 0.6 + 0.3 * math.sin(2 * math.pi * t / 5.0)]])
+        result = env.step(action)
+        if result.terminated[0] or result.truncated[0]:
+            break
+        observations.append({key: value.copy() for key, value in result.observation.items()})
+    assert len(observations) > 100
+    stacked = {key: np.stack([o[key][0] for o in observations]) for key in ("ego", "task", "entities")}
+    for key in ("ego", "task"):
+        constant = np.flatnonzero(np.ptp(stacked[key], axis=0) == 0.0)
+        assert constant.size == 0, f"{key} elements {constant.tolist()} are constant over the episode"
+    moving = [0, 1, 2, 3, 8, 9]  # relative position, relative velocity, tcpa, dcpa
+    for token in (1, 2):
+        constant = [f for f in moving if np.ptp(stacked["entities"][:, token, f]) == 0.0]
+        assert not constant, f"token {token} features {constant} are constant over the episode"
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Lockstep.
+
+def test_a_sim_steps_alike_alone_and_in_a_batch_through_auto_resets():
+    """Sim 2 of a B = 3 env and a B = 1 env with sim_ids=[2] play the same episodes bit for bit, across the
+    auto-resets of a 4 s time limit (new scenarios, traffic, domain draws and sensor streams each episode)."""
+    config = task_config("port", time_limit_s=4.0)
+    batch = MaritimeEnv(config, num_envs=3, seed=4)
+    alone = MaritimeEnv(config, num_envs=1, seed=4, sim_ids=[2])
     rng = np.random.default_rng(9)
-    for _ in range(60):
+    resets = 0
+    for _ in range(100):
         action = rng.uniform(-1, 1, (3, 2))
         a, b = batch.step(action), alone.step(action[2:])
         for key in a.observation:
             np.testing.assert_array_equal(a.observation[key][2], b.observation[key][0], err_msg=key)
+        for key in a.terms:
+            np.testing.assert_array_equal(a.terms[key][2], b.terms[key][0], err_msg=key)
         np.testing.assert_array_equal(a.reward[2], b.reward[0])
+        np.testing.assert_array_equal(a.terminated[2], b.terminated[0])
+        np.testing.assert_array_equal(a.truncated[2], b.truncated[0])
+        np.testing.assert_array_equal(batch.world.eta()[2], alone.world.eta()[0])
+        if b.terminated[0] or b.truncated[0]:
+            resets += 1
+            for key in a.final_observation:
+                np.testing.assert_array_equal(a.final_observation[key][2], b.final_observation[key][0])
+            assert batch.scenarios[2] == alone.scenarios[0]
+    assert resets >= 2 and alone.episode[0] == resets

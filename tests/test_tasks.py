@@ -10,8 +10,8 @@ import pytest
 from dm_control.rl import control
 
 from usv_mj.envs import load
+from usv_mj.scenarios import DISTRIBUTIONS
 from usv_mj.tasks import ALL_TASKS, register, task_config, unregister
-from usv_mj.tasks.config import BUILTIN_TASKS
 
 TERMS = {"progress", "safety", "colregs", "smooth"}
 STEPS = 15
@@ -44,8 +44,13 @@ def check_observation(observation, observation_spec) -> None:
         assert np.isfinite(value).all(), f"observation {name!r} is not finite"
 
 
-def test_registry_holds_every_task():
-    assert tuple(ALL_TASKS)[:len(BUILTIN_TASKS)] == tuple(c.name for c in BUILTIN_TASKS)
+def test_every_registered_task_names_itself_and_an_existing_distribution():
+    """The tasks of the paper's tables are registered, each under its own name, each drawing from a registered
+    scenario distribution (a task whose distribution is missing could not reset)."""
+    assert {"open_ocean", "port", "adversarial", "heavy", "edge_case"} <= set(ALL_TASKS)
+    for name in ALL_TASKS:
+        config = task_config(name)
+        assert config.name == name and config.distribution in DISTRIBUTIONS, name
 
 
 @pytest.mark.parametrize("name", tuple(ALL_TASKS))

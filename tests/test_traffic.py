@@ -12,7 +12,7 @@ import pytest
 
 from usv_mj.colregs import ColregsConfig, Encounter, relative_bearing
 from usv_mj.sim.currents import CurrentConfig
-from usv_mj.frames import wrap_pi
+from usv_mj.geometry import wrap_pi
 from usv_mj.sim.model import PhysicsConfig
 from usv_mj.traffic import (
     Archetype,
@@ -158,7 +158,7 @@ SCENES = {
     "stand_on": ((N_CROSS, U_TRAFFIC * (T_CROSS + LEAD), -0.5 * np.pi), Archetype.COMPLIANT, 0.0),
     "aggressive_1": ((N_CROSS, -U_TRAFFIC * (T_CROSS - LEAD), 0.5 * np.pi), Archetype.AGGRESSIVE, 1.0),
     "aggressive_0": ((N_CROSS, -U_TRAFFIC * (T_CROSS - LEAD), 0.5 * np.pi), Archetype.AGGRESSIVE, 0.0),
-    "adversarial": ((0.0, 400.0, 0.0), Archetype.ADVERSARIAL, 0.0),  # route parallel to the ego, 400 m east
+    "pursuer": ((0.0, 400.0, 0.0), Archetype.PURSUER, 0.0),  # route parallel to the ego, 400 m east
     "erratic": ((0.0, 400.0, 0.0), Archetype.ERRATIC, 0.0),
 }
 NAMES = list(SCENES)
@@ -248,8 +248,8 @@ def test_aggressive_vessel_with_aggressiveness_zero_behaves_compliant(scenes):
     np.testing.assert_array_equal(scenes["aggressive_0"][0], scenes["give_way"][0])
 
 
-def test_adversarial_vessel_closes_on_the_ego_far_faster_than_its_route(scenes):
-    pose, _ = scenes["adversarial"]
+def test_pursuer_closes_on_the_ego_far_faster_than_its_route(scenes):
+    pose, _ = scenes["pursuer"]
     distance = separation(pose)
     time = 0.1 * np.arange(1, STEPS + 1)
     # Its route (north at 6.05 m/s, 400 m east of the ego at 5.25 m/s) never comes closer than 400 m.
@@ -419,8 +419,8 @@ def test_autopilot_config_validation(kwargs, message):
     (dict(min_alteration_deg=0.0), r"BehaviorConfig\.min_alteration_deg must be a finite number in \(0, 90\]"),
     (dict(min_alteration_deg=60.0, max_alteration_deg=45.0), r"BehaviorConfig\.max_alteration_deg .*\[60, 150\]"),
     (dict(passing_distance_m=-5.0), r"BehaviorConfig\.passing_distance_m"),
-    (dict(violation="ram"), r"BehaviorConfig\.violation = 'ram' is not one of \('hold', 'toward'\)"),
-    (dict(adversarial_speed="warp"), r"BehaviorConfig\.adversarial_speed"),
+    (dict(violation="ram"), r"BehaviorConfig\.violation must be one of \('hold', 'toward'\), got 'ram'"),
+    (dict(pursuer_speed="warp"), r"BehaviorConfig\.pursuer_speed"),
     (dict(erratic_mean_interval_s=0.0), r"BehaviorConfig\.erratic_mean_interval_s"),
     (dict(erratic_course_change_deg=(60.0, 15.0)), r"erratic_course_change_deg .* 0 <= low <= high <= 180"),
     (dict(erratic_speed_change=1.0), r"BehaviorConfig\.erratic_speed_change .*\[0, 1\)"),

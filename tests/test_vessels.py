@@ -9,7 +9,7 @@ from usv_mj.vessels import VESSEL_NAMES, action_to_shaft_speeds, froude_scaled, 
 
 
 def test_otter_matches_fossen_model():
-    # Issue #2 / Fossen's otter.py (hull only): M and D as published.
+    # Fossen's otter.py (Python Vehicle Simulator, hull only): M and D as published.
     otter = get_vessel("otter")
     np.testing.assert_allclose(otter.mass_matrix, [[60.5, 0, 0], [0, 137.5, 11.0], [0, 11.0, 45.265]], atol=1e-9)
     np.testing.assert_allclose(otter.damping_matrix.diagonal(), [77.554, 137.5, 45.265], atol=1e-3)
@@ -45,15 +45,17 @@ def test_heavy_is_sluggish_otter():
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"mass": 0.0}, r"VesselParams.mass = 0.0 is invalid: must be > 0"),
-        ({"mass": -1.0}, r"VesselParams.mass"),
-        ({"d_sway": -5.0}, r"VesselParams.d_sway = -5.0 is invalid: must be >= 0"),
-        ({"shaft_time_constant": -0.1}, r"shaft_time_constant"),
-        ({"x_udot": float("nan")}, r"VesselParams.x_udot = nan is invalid: must be a finite number"),
-        ({"x_udot": 3.0}, r"x_udot = 3.0 .*<= 0"),
+        ({"mass": 0.0}, r"VesselParams\.mass must be a finite number in \(0, inf\), got 0\.0"),
+        ({"mass": -1.0}, r"VesselParams\.mass .*got -1\.0"),
+        ({"d_sway": -5.0}, r"VesselParams\.d_sway must be a finite number in \[0, inf\), got -5\.0"),
+        ({"shaft_time_constant": -0.1}, r"VesselParams\.shaft_time_constant .*\(0, inf\)"),
+        ({"x_udot": float("nan")}, r"VesselParams\.x_udot must be a finite number .*got nan"),
+        ({"x_udot": 3.0}, r"VesselParams\.x_udot must be a finite number in \(-inf, 0\], got 3\.0"),
         ({"y_rdot": 200.0}, r"mass_matrix of 'otter' is not symmetric positive definite"),
-        ({"x_g": 5.0}, r"x_g"),
-        ({"n_min": 10.0}, r"n_min"),
+        ({"x_g": 5.0}, r"VesselParams\.x_g must be a finite number in \(-\d+(\.\d+)?, \d+(\.\d+)?\) m, got 5\.0"),
+        ({"n_min": 10.0}, r"VesselParams\.n_min .*\(-inf, 0\), got 10\.0"),
+        ({"hulls": 3}, r"VesselParams\.hulls must be one of \(1, 2\), got 3"),
+        ({"block_coefficient": 1.2}, r"VesselParams\.block_coefficient .*\(0, 1\], got 1\.2"),
     ],
 )
 def test_invalid_parameters_name_the_field(change, message):

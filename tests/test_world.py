@@ -1,6 +1,5 @@
 """The batched core: lockstep with B = 1, errors, sensors, randomisation, currents and memory."""
 
-import json
 import subprocess
 import sys
 
@@ -54,6 +53,46 @@ def test_batch_of_256_steps_each_sim_like_a_batch_of_one():
     assert np.ptp(world.hull.mass[:, 0]) > 0  # the sims really differ
 
 
+def test_partial_resets_keep_every_sim_in_lockstep_with_its_batch_of_one():
+    """mujoco.batch's lockstep through resets: sims reset at different steps (new poses, velocities and shaft
+    speeds, fresh domain draws) stay bit-identical to B = 1 worlds reset at the same steps, and the sims that
+    were not reset are untouched by their neighbours' resets."""
+    vessels = [get_vessel("otter"), get_vessel("workboat")]
+    big, steps = 5, 40
+    actions = scripted_actions(big, steps)
+    rng = np.random.default_rng(3)
+    resets = {8: [1, 3], 17: [0], 25: [1, 2, 4]}  # step -> sims reset before it
+    poses = {k: rng.uniform(-200.0, 200.0, (len(ids), 2, 3)) for k, ids in resets.items()}
+    speeds = {k: rng.uniform(0.0, 2.0, (len(ids), 2, 3)) for k, ids in resets.items()}
+    start = np.zeros((big, 2, 3))
+    start[:, 1, 0] = 300.0
+
+    def run(world, sims):
+        world.reset(eta=start[sims])
+        states = []
+        for k in range(steps):
+            if k in resets:
+                rows = [i for i, sim in enumerate(resets[k]) if sim in sims]
+                ids = [sims.index(resets[k][i]) for i in rows]
+                if ids:
+                    shafts = np.full((len(ids), 2, 2), 5.0)
+                    world.reset(ids, eta=poses[k][rows], nu=speeds[k][rows], shaft_speed=shafts)
+            world.step(action=actions[k, sims])
+            states.append(np.concatenate([world.eta(), world.nu(), world.observe().eta], axis=-1))
+        return np.array(states)  # (steps, len(sims), V, 9)
+
+    batch = run(World(vessels, num_sims=big, config=RICH, seed=4), list(range(big)))
+    for sim in range(big):
+        alone = run(World(vessels, num_sims=1, config=RICH, seed=4, sim_ids=[sim]), [sim])
+        np.testing.assert_array_equal(alone[:, 0], batch[:, sim], err_msg=f"sim {sim}")
+    # The resets did something: after step 8 sim 1 is near its new pose, far from where a run without resets is.
+    free = World(vessels, num_sims=1, config=RICH, seed=4, sim_ids=[1])
+    free.reset(eta=start[1:2])
+    for k in range(9):
+        free.step(action=actions[k, 1:2])
+    assert np.abs(free.eta()[0, :, :2] - batch[8, 1, :, :2]).max() > 10.0
+
+
 def test_randomised_draws_depend_only_on_seed_and_sim_index():
     config = WorldConfig(randomization=RandomizationConfig.standard())
     a = World([get_vessel("otter")], num_sims=64, config=config, seed=5)
@@ -80,21 +119,21 @@ def test_nonfinite_state_names_sim_and_quantity():
 
 def test_bad_inputs_raise_clear_errors():
     world = World([get_vessel("otter")])
-    with pytest.raises(ValueError, match="shaft_speed command of sim 0 is NaN"):
-        world.step(shaft_speed=np.array([np.nan, 1.0]))
+    with pytest.raises(ValueError, match=r"shaft_speed\[0, 0, 0\] = nan rad/s is outside the class's range"):
+        world.step(shaft_speed=np.array([[[np.nan, 1.0]]]))
     with pytest.raises(ValueError, match="exactly one of shaft_speed or action"):
         world.step()
-    with pytest.raises(ValueError, match="eta contains NaN"):
+    with pytest.raises(ValueError, match="eta north of sim 0, vessel 0 is nan"):
         world.reset(eta=np.array([np.nan, 0, 0]))
     with pytest.raises(ValueError, match="num_sims"):
         World([get_vessel("otter")], num_sims=0)
     with pytest.raises(ValueError, match=r"PhysicsConfig.control_timestep \(0.1\) must be an integer multiple"):
         PhysicsConfig(timestep=0.03)
-    with pytest.raises(ValueError, match=r"CurrentConfig.speed = 9.0 must be in \[0, 5\] m/s"):
+    with pytest.raises(ValueError, match=r"CurrentConfig\.speed must be a finite number in \[0, 5\] m/s, got 9\.0"):
         CurrentConfig(speed=9.0)
     with pytest.raises(ValueError, match="SensorConfig.latency"):
         SensorConfig(latency=(0.3, 0.1))
-    with pytest.raises(ValueError, match="WeatherConfig.sea_state"):
+    with pytest.raises(ValueError, match=r"WeatherConfig\.sea_state must be an integer in \[0, 9\] \(WMO"):
         WeatherConfig(sea_state=12)
     with pytest.raises(ValueError, match=r"RandomizationConfig.mass = \(1.2, 0.8\)"):
         RandomizationConfig(mass=(1.2, 0.8))
@@ -156,25 +195,26 @@ def test_wind_pushes_a_stopped_vessel_downwind():
                          sensors=SensorConfig(sigma_position=0, sigma_heading_deg=0))
     world = World([get_vessel("otter")], config=config)
     for _ in range(300):
-        world.step(shaft_speed=np.zeros(2))
+        world.step(shaft_speed=np.zeros((1, 1, 2)))
     north, east, _ = world.eta()[0, 0]
     assert east > 1.0 and abs(north) < 0.5 * east  # wind from the west drives it east
 
 
 def test_memory_of_1024_sims_under_1_gib():
+    # The peak is read from /proc/self/status (VmHWM: this program's own address space). getrusage's ru_maxrss
+    # would not do: Linux carries it across fork and exec, so it reports the pytest process's peak instead.
     code = (
-        "import resource, numpy as np\n"
+        "import re, numpy as np\n"
         "from usv_mj.sim.world import World, WorldConfig\n"
         "from usv_mj.sim.randomization import RandomizationConfig\n"
         "from usv_mj.vessels import get_vessel\n"
         "w = World([get_vessel('otter')], num_sims=1024, config=WorldConfig(randomization=RandomizationConfig.standard()))\n"
         "for _ in range(10): w.step(action=np.full((1024, 1, 2), 0.5)); w.observe()\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        "print(re.search(r'VmHWM:\\s+(\\d+) kB', open('/proc/self/status').read()).group(1))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     peak_kib = int(out.stdout.strip().splitlines()[-1])
-    assert peak_kib < 1024 * 1024, f"peak RSS {peak_kib / 1024:.0f} MiB"
-    json.dumps({"peak_rss_mib": peak_kib / 1024})
+    assert 50 * 1024 < peak_kib < 1024 * 1024, f"peak RSS {peak_kib / 1024:.0f} MiB"
 
 
 def test_reset_redraws_the_domain_of_the_reset_sims_only():

@@ -19,3 +19,7 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
+# Compiled kernels are cached under usv_mj/__pycache__/numba/<key of the kernel sources> (usv_mj/jit.py); numba's
+# default per-file caches beside the sources are never read again: remove any left from earlier versions.
+find "$ROOT/usv_mj" -path '*/__pycache__/*' -not -path '*/__pycache__/numba/*' \( -name '*.nbi' -o -name '*.nbc' \) \
+  -delete 2>/dev/null || true

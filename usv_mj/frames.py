@@ -14,26 +14,18 @@ Three frames meet in this toolkit:
 
 The maps between them are exact: ``psi = pi/2 - theta``, ``north = y``, ``east = x``; MuJoCo's body
 y axis points to port, so FRD sway is ``-v_flu`` and FRD yaw rate is ``-theta_dot``.
-All functions broadcast over leading batch axes.
+All functions broadcast over leading batch axes. The planar primitives used in every frame (angle wrapping, the
+rotation R(psi), CPA, polygon distances) are in :mod:`usv_mj.geometry`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from usv_mj.geometry import wrap_pi
 from usv_mj.jit import njit
 
 HALF_PI = 0.5 * np.pi
-
-
-def wrap_pi(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles in rad to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def wrap_360(angle_deg: np.ndarray | float) -> np.ndarray:
-    """Wrap angles in degrees to [0, 360)."""
-    return np.mod(angle_deg, 360.0)
 
 
 def heading_from_theta(theta: np.ndarray | float) -> np.ndarray:
@@ -56,15 +48,6 @@ def qpos_from_eta(eta: np.ndarray) -> np.ndarray:
     """MuJoCo ``qpos = [x, y, theta]`` from NED pose ``eta = [north, east, psi]``, shape (..., 3)."""
     eta = np.asarray(eta)
     return np.stack([eta[..., 1], eta[..., 0], theta_from_heading(eta[..., 2])], axis=-1)
-
-
-def rotation_ned(psi: np.ndarray) -> np.ndarray:
-    """Fossen's R(psi) (eq. 2.x, 3-DOF): body FRD to NED, shape (..., 3, 3)."""
-    c, s = np.cos(psi), np.sin(psi)
-    zero, one = np.zeros_like(c), np.ones_like(c)
-    return np.stack(
-        [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1), np.stack([zero, zero, one], -1)], -2
-    )
 
 
 def nu_from_qvel(qvel: np.ndarray, theta: np.ndarray) -> np.ndarray:

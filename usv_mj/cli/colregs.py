@@ -13,6 +13,12 @@ JSON output: a list with one object per target, in the order given, with ``tcpa`
 is opening, ``null`` when there is no relative motion and so no CPA), ``dcpa`` (m), ``range`` (m),
 ``relative_bearing_deg`` (deg clockwise from own bow, in [-180, 180)) and ``encounter`` (``head_on``,
 ``crossing_give_way``, ``crossing_stand_on``, ``overtaking``, ``overtaken`` or ``none``).
+
+Inputs are checked before anything is computed (exit status 2, one line): positions within
+``±MAX_MAP_SIZE`` (100 km, the largest map of :mod:`usv_mj.scenarios`; beyond it a flat NED plane is no model
+of the sea), speeds in ``[0, MAX_SPEED]`` m/s, courses in ``[-360, 360]`` deg, and no target at the own ship's
+position (range 0: bearing and encounter are undefined). Every number printed is then finite, so the output is
+strict JSON.
 """
 
 from __future__ import annotations
@@ -23,10 +29,17 @@ import math
 
 import numpy as np
 
+from usv_mj.cli import args as types
 from usv_mj.colregs import ENCOUNTER_NAMES, ColregsConfig, classify_encounter, cpa, relative_bearing, target_range
 from usv_mj.frames import ned_velocity_from_speed_course
+from usv_mj.scenarios.spec import MAX_MAP_SIZE
 
-_FIELDS = ("north", "east", "speed", "course")
+#: Fastest speed over ground accepted (m/s, about 190 kn): above any surface vessel.
+MAX_SPEED = 100.0
+
+#: ``(field, low, high, unit)`` of the four numbers of ``--own`` and ``--target``.
+_FIELDS = (("north", -MAX_MAP_SIZE, MAX_MAP_SIZE, "m"), ("east", -MAX_MAP_SIZE, MAX_MAP_SIZE, "m"),
+           ("speed", 0.0, MAX_SPEED, "m/s"), ("course", -360.0, 360.0, "deg"))
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,18 +50,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="For each target: TCPA (s), DCPA (m), range (m), relative bearing (deg, clockwise from the "
         "own bow) and encounter type, from the own ship's point of view. Headings equal courses.",
     )
-    parser.add_argument("--own", nargs=4, type=float, required=True, metavar=("N", "E", "SPEED", "COURSE"),
+    parser.add_argument("--own", nargs=4, type=types.finite, required=True, metavar=("N", "E", "SPEED", "COURSE"),
                         help="own ship: north (m), east (m), speed (m/s), course (deg clockwise from north)")
-    parser.add_argument("--target", nargs=4, type=float, action="append", required=True,
+    parser.add_argument("--target", nargs=4, type=types.finite, action="append", required=True,
                         metavar=("N", "E", "SPEED", "COURSE"), help="a target vessel, same units; repeatable")
     defaults = ColregsConfig()
-    parser.add_argument("--dcpa-threshold", type=float, default=defaults.dcpa_threshold_m, metavar="M",
+    parser.add_argument("--dcpa-threshold", type=types.finite, default=defaults.dcpa_threshold_m, metavar="M",
                         help="risk of collision needs DCPA below this (m, default %(default)s)")
-    parser.add_argument("--tcpa-threshold", type=float, default=defaults.tcpa_threshold_s, metavar="S",
+    parser.add_argument("--tcpa-threshold", type=types.finite, default=defaults.tcpa_threshold_s, metavar="S",
                         help="risk of collision needs 0 <= TCPA below this (s, default %(default)s)")
-    parser.add_argument("--detection-range", type=float, default=defaults.detection_range_m, metavar="M",
+    parser.add_argument("--detection-range", type=types.finite, default=defaults.detection_range_m, metavar="M",
                         help="targets farther than this are not classified (m, default %(default)s)")
-    parser.add_argument("--head-on-half-width", type=float, default=defaults.head_on_half_width_deg,
+    parser.add_argument("--head-on-half-width", type=types.finite, default=defaults.head_on_half_width_deg,
                         metavar="DEG", help="Rule 14 'nearly ahead' half-width (deg, default %(default)s)")
     parser.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     parser.set_defaults(func=run)
@@ -56,11 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def check_vessel(values: list[float], name: str) -> np.ndarray:
     """Validate ``[north, east, speed, course]`` of one vessel; raise ``ValueError`` naming the bad field."""
-    for field, value in zip(_FIELDS, values):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} {field} must be a finite number, got {value!r}")
-    if values[2] < 0.0:
-        raise ValueError(f"{name} speed must be >= 0 m/s (the course gives the direction), got {values[2]!r}")
+    for (field, low, high, unit), value in zip(_FIELDS, values):
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{name} {field} must be a finite number in [{low:g}, {high:g}] {unit}, got {value!r}")
     return np.asarray(values, float)
 
 
@@ -74,6 +85,10 @@ def colregs_report(own: list[float], targets: list[list[float]], config: Colregs
     v_tgt = ned_velocity_from_speed_course(tgt[:, 2], psi_tgt)
     tcpa, dcpa = cpa(p_own, v_own, p_tgt, v_tgt)
     rng = target_range(p_own, p_tgt)
+    if (rng == 0.0).any():
+        i = int(np.flatnonzero(rng == 0.0)[0])
+        raise ValueError(f"--target[{i}] is at the own ship's position (range 0 m): its bearing and encounter are "
+                         "undefined")
     bearing = np.rad2deg(relative_bearing(p_own, psi_own, p_tgt))
     code = classify_encounter(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt, config)
     return [

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
+from usv_mj.cli import args as types
 from usv_mj.sim.maneuvers import TRIALS, TrialSpec, run_trial, write_trajectory_csv
 from usv_mj.runs import create_run_dir, to_jsonable, versions, write_json
 from usv_mj.vessels import VESSEL_NAMES, get_vessel
@@ -23,19 +23,22 @@ def register(subparsers) -> None:
     parser.add_argument("--vessel", action="append", choices=VESSEL_NAMES,
                         help="vessel class (repeat for several; default otter, or every vessel for 'all')")
     command = parser.add_mutually_exclusive_group()
-    command.add_argument("--shaft-speeds", nargs=2, type=float, metavar=("N1", "N2"),
-                         help="port and starboard shaft speeds in rad/s (zigzag: NH NL)")
-    command.add_argument("--action", nargs=2, type=float, metavar=("DELTA", "TAU"),
+    command.add_argument("--shaft-speeds", nargs=2, type=types.finite, metavar=("N1", "N2"),
+                         help="port and starboard shaft speeds in rad/s, within the vessel's range (zigzag: NH NL)")
+    command.add_argument("--action", nargs=2, type=types.number(-1.0, 1.0), metavar=("DELTA", "TAU"),
                          help="normalised action [delta, tau] in [-1, 1] instead of shaft speeds")
-    parser.add_argument("--angle", type=float, default=10.0, help="zig-zag heading change A in deg (default 10)")
-    parser.add_argument("--current-speed", type=float, default=0.0, help="current speed in m/s (drift default 0.5)")
-    parser.add_argument("--current-direction", type=float, default=90.0,
+    parser.add_argument("--angle", type=types.finite, default=10.0, help="zig-zag heading change A in deg (default 10)")
+    parser.add_argument("--current-speed", type=types.number(0.0, 5.0, unit="m/s"),
+                        help="current speed in m/s, [0, 5] (default: 0.5 for drift, 0 otherwise; 0 is still water)")
+    parser.add_argument("--current-direction", type=types.finite, default=90.0,
                         help="direction the current flows toward, deg clockwise from north (default 90)")
-    parser.add_argument("--duration", type=float, help="trial duration in s (default: per trial, Froude-scaled)")
+    parser.add_argument("--duration", type=types.finite, help="trial duration in s (default: per trial, Froude-scaled)")
     parser.add_argument("--json", action="store_true", help="print one JSON object (a list for several vessels)")
-    parser.add_argument("--trajectory", type=Path, help="write the trajectory CSV here (single vessel)")
-    parser.add_argument("--plot", type=Path, help="write the trial plot (PNG) here")
-    parser.add_argument("--out", type=Path, help="run folder (default runs/maneuver-<timestamp> for 'all')")
+    parser.add_argument("--trajectory", type=types.output_file(), help="write the trajectory CSV here (single vessel)")
+    parser.add_argument("--plot", type=types.output_file(*types.IMAGE_SUFFIXES),
+                        help="write the trial plot (.png, .pdf or .svg) here")
+    parser.add_argument("--out", type=types.output_dir,
+                        help="run folder (default runs/maneuver-<timestamp> for 'all')")
     parser.set_defaults(func=run)
 
 
@@ -47,14 +50,17 @@ def run(args: argparse.Namespace) -> int:
                    current_speed=args.current_speed, current_direction_deg=args.current_direction,
                    duration=args.duration)
     if args.trial == "all":
+        if args.trajectory or args.plot:
+            raise ValueError("--trajectory and --plot are for one trial; 'all' writes every CSV and plot into --out")
         return _run_all(args, vessels, options)
+    if args.trajectory and len(vessels) != 1:
+        raise ValueError("--trajectory needs a single --vessel")
+    plot_path = args.plot or (types.output_file(*types.IMAGE_SUFFIXES)(str(args.trajectory.with_suffix(".png")))
+                              if args.trajectory else None)
     spec = TrialSpec(args.trial, **options)
     results = run_trial(spec, vessels)
     if args.trajectory:
-        if len(results) != 1:
-            raise ValueError("--trajectory needs a single --vessel")
         write_trajectory_csv(args.trajectory, results[0].trajectory)
-    plot_path = args.plot or (args.trajectory.with_suffix(".png") if args.trajectory else None)
     if args.out:
         folder = create_run_dir(args.out, "maneuver")
         for result in results:

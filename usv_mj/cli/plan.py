@@ -14,7 +14,9 @@ import json
 
 import numpy as np
 
+from usv_mj.cli import args as types
 from usv_mj.planning import OccupancyGrid, OccupancyGridConfig, PlanResult, astar, theta_star
+from usv_mj.planning.grid import MAX_GRID_CELLS
 
 _ALGORITHMS = {"theta": theta_star, "astar": astar}
 _TITLES = {"theta": "Theta*", "astar": "A*"}
@@ -28,32 +30,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Plan a collision-free global path on an inflated occupancy grid (paper §3.3). "
         "Coordinates are [north, east] in metres from the map's south-west corner.",
     )
-    parser.add_argument("--start", nargs=2, type=float, required=True, metavar=("N", "E"), help="start [m]")
-    parser.add_argument("--goal", nargs=2, type=float, required=True, metavar=("N", "E"), help="goal [m]")
+    parser.add_argument("--start", nargs=2, type=types.finite, required=True, metavar=("N", "E"), help="start [m]")
+    parser.add_argument("--goal", nargs=2, type=types.finite, required=True, metavar=("N", "E"), help="goal [m]")
     parser.add_argument(
-        "--circle", nargs=3, type=float, action="append", default=[], metavar=("N", "E", "R"),
+        "--circle", nargs=3, type=types.finite, action="append", default=[], metavar=("N", "E", "R"),
         help="circular obstacle: centre north, east and radius [m]; repeat for more",
     )
     parser.add_argument(
-        "--polygon", nargs="+", type=float, action="append", default=[], metavar="N E",
+        "--polygon", nargs="+", type=types.finite, action="append", default=[], metavar="N E",
         help="polygon obstacle as N1 E1 N2 E2 N3 E3 ... [m] (at least 3 vertices); repeat for more",
     )
     parser.add_argument(
-        "--map-size", nargs=2, type=float, default=(1000.0, 1000.0), metavar=("H", "W"),
-        help="map extent north and east [m] (default: 1000 1000)",
+        "--map-size", nargs=2, type=types.finite, default=(1000.0, 1000.0), metavar=("H", "W"),
+        help=f"map extent north and east [m] (default: 1000 1000); at most {MAX_GRID_CELLS:,} grid cells",
     )
     defaults = OccupancyGridConfig()
     parser.add_argument(
-        "--resolution", type=float, default=defaults.resolution,
+        "--resolution", type=types.finite, default=defaults.resolution,
         help=f"grid cell size [m] (default: {defaults.resolution:g})",
     )
     parser.add_argument(
-        "--margin", type=float, default=defaults.safety_margin,
+        "--margin", type=types.finite, default=defaults.safety_margin,
         help=f"safety margin by which obstacles are inflated [m] (default: {defaults.safety_margin:g})",
     )
     parser.add_argument("--algorithm", choices=sorted(_ALGORITHMS), default="theta", help="default: theta")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    parser.add_argument("--plot", metavar="FILE", help="write a top-down PNG (north up, east right)")
+    parser.add_argument("--plot", metavar="FILE", type=types.output_file(*types.IMAGE_SUFFIXES),
+                        help="write a top-down picture (.png, .pdf or .svg; north up, east right)")
     parser.set_defaults(func=run)
 
 

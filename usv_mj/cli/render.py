@@ -1,4 +1,4 @@
-"""``usv-mj render``: a recorded episode as an H.264 MP4 with overlays (issue #3).
+"""``usv-mj render``: a recorded episode as an H.264 MP4 with overlays (episode review, paper §5.8).
 
 Example::
 
@@ -14,7 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
+
+from usv_mj.cli import args as types
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,14 +29,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Render a recorded episode to a browser-playable H.264 MP4: the MuJoCo scene from the "
         "recorded states, with waypoints, TRG edges, encounter labels, a HUD and shield corrections drawn on.",
     )
-    parser.add_argument("episode", metavar="EPISODE.npz", help="episode file written by EpisodeRecord.save")
-    parser.add_argument("--out", metavar="FILE.mp4", help="output video (default: the episode's name with .mp4)")
+    parser.add_argument("episode", metavar="EPISODE.npz", type=types.input_file,
+                        help="episode file written by EpisodeRecord.save")
+    parser.add_argument("--out", metavar="FILE.mp4", type=types.output_file(*types.VIDEO_SUFFIXES),
+                        help="output video (default: the episode's name with .mp4)")
     parser.add_argument("--camera", choices=("top", "chase"), default=defaults.camera,
                         help=f"top: orthographic, north up, on the ego; chase: behind the ego (default: "
                         f"{defaults.camera})")
-    parser.add_argument("--extent", type=float, default=defaults.extent, metavar="M",
+    parser.add_argument("--extent", type=types.finite, default=defaults.extent, metavar="M",
                         help=f"top camera: vertical extent of the view [m] (default: {defaults.extent:g})")
-    parser.add_argument("--fps", type=float, metavar="F",
+    parser.add_argument("--fps", type=types.finite, metavar="F",
                         help="video frame rate; steps are dropped or repeated to it (default: real time, one "
                         "frame per rendered step)")
     parser.add_argument("--width", type=int, default=defaults.width, metavar="W",
@@ -44,9 +47,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help=f"frame height [px], even (default: {defaults.height})")
     parser.add_argument("--every", type=int, default=defaults.every, metavar="K",
                         help="render every K-th recorded step (default: 1)")
-    parser.add_argument("--hold", type=float, default=defaults.hold_end_s, metavar="S",
+    parser.add_argument("--hold", type=types.finite, default=defaults.hold_end_s, metavar="S",
                         help=f"seconds the final frame with the outcome is held (default: {defaults.hold_end_s:g})")
-    parser.add_argument("--thumbnail", metavar="FILE.png", help="also write the final frame as a PNG")
+    parser.add_argument("--thumbnail", metavar="FILE.png", type=types.output_file(".png"),
+                        help="also write the final frame as a PNG")
     parser.set_defaults(func=run)
 
 
@@ -56,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
 
     options = RenderOptions(camera=args.camera, width=args.width, height=args.height, extent=args.extent,
                             fps=args.fps, every=args.every, hold_end_s=args.hold)
-    episode = Path(args.episode)
-    out = Path(args.out) if args.out else episode.with_suffix(".mp4")
+    episode = args.episode
+    out = args.out or types.output_file(*types.VIDEO_SUFFIXES)(str(episode.with_suffix(".mp4")))
     record = load_episode(episode)
     steps, fps = frame_schedule(record, options)
     start = time.perf_counter()

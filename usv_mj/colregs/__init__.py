@@ -5,8 +5,9 @@ Conventions (see :mod:`usv_mj.frames`): positions ``[north, east]`` (m), velocit
 (starboard positive) in [-pi, pi). Everything is numpy over leading batch axes, typically own ship ``(B, 1, ...)``
 against targets ``(B, N, ...)``.
 
-* :mod:`~usv_mj.colregs.geometry`: :func:`cpa` (negative ``tcpa`` for opening targets, ``tcpa = inf`` and
-  ``dcpa = range`` without relative motion), :func:`relative_bearing`, :func:`target_range`, :func:`is_closing`.
+* :func:`cpa` and :func:`is_closing` (from :mod:`usv_mj.geometry`: negative ``tcpa`` for opening targets,
+  ``tcpa = inf`` and ``dcpa = range`` without relative motion); :mod:`~usv_mj.colregs.geometry`:
+  :func:`relative_bearing`, :func:`true_bearing`, :func:`target_range`.
 * :mod:`~usv_mj.colregs.encounter`: :class:`Encounter` codes, :func:`classify_encounter` (Rules 7, 13-15, 17)
   and :class:`EncounterTracker`, which holds an encounter until the vessels are past and clear.
 * :mod:`~usv_mj.colregs.compliance`: :func:`evaluate_compliance` / :func:`check_compliance` (Rules 8, 13-17)
@@ -35,8 +36,9 @@ from usv_mj.colregs.encounter import (
     past_and_clear,
     risk_of_collision,
 )
-from usv_mj.colregs.geometry import cpa, is_closing, relative_bearing, target_range, true_bearing
+from usv_mj.colregs.geometry import relative_bearing, target_range, true_bearing
 from usv_mj.colregs.recorder import ComplianceRecorder, EncounterRecord
+from usv_mj.geometry import cpa, is_closing
 
 __all__ = [
     "CONVERSE_ENCOUNTER",

@@ -5,16 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-
-def check_range(owner: str, name: str, value: float, low: float, high: float, *, low_open: bool = False,
-                high_open: bool = False, unit: str = "") -> None:
-    """Raise ``ValueError`` naming ``owner.name`` unless ``value`` is a finite number in the given interval."""
-    lo_ok = value > low if low_open else value >= low
-    hi_ok = value < high if high_open else value <= high
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and lo_ok and hi_ok):
-        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
-        suffix = f" {unit}" if unit else ""
-        raise ValueError(f"{owner}.{name} must be a finite number in {interval}{suffix}, got {value!r}")
+from usv_mj.validation import check_range
 
 
 @dataclasses.dataclass(frozen=True)

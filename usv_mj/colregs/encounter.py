@@ -31,7 +31,8 @@ import math
 import numpy as np
 
 from usv_mj.colregs.config import ColregsConfig
-from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS, cpa, relative_bearing, target_range
+from usv_mj.colregs.geometry import relative_bearing, target_range
+from usv_mj.geometry import RELATIVE_SPEED_EPS, cpa, cpa_pair, wrap_angle
 from usv_mj.jit import njit
 
 
@@ -156,15 +157,6 @@ _NONE, _HEAD_ON, _CROSSING_GIVE_WAY, _CROSSING_STAND_ON, _OVERTAKING, _OVERTAKEN
 
 
 @njit
-def _wrap_pi(angle: float) -> float:
-    """:func:`usv_mj.frames.wrap_pi` of one angle (rad), to [-pi, pi)."""
-    shifted = angle + math.pi
-    if not 0.0 <= shifted < 2.0 * math.pi:  # in range, the remainder is the value itself: skip its cost
-        shifted %= 2.0 * math.pi
-    return shifted - math.pi
-
-
-@njit
 def _slot(array, j: int) -> int:
     """Index along axis 1 of a (B, 1 or N, ...) kernel input: j, or 0 where that axis broadcasts."""
     return j if array.shape[1] > 1 else 0
@@ -189,14 +181,7 @@ def _track(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt, valid, thresholds, stat
             pt, ht, vt = _slot(p_tgt, j), _slot(psi_tgt, j), _slot(v_tgt, j)
             r_n, r_e = p_tgt[b, pt, 0] - p_own[b, po, 0], p_tgt[b, pt, 1] - p_own[b, po, 1]
             v_n, v_e = v_tgt[b, vt, 0] - v_own[b, vo, 0], v_tgt[b, vt, 1] - v_own[b, vo, 1]
-            vv = v_n * v_n + v_e * v_e
-            if vv >= RELATIVE_SPEED_EPS * RELATIVE_SPEED_EPS:
-                t_cpa = -(r_n * v_n + r_e * v_e) / vv
-                t = t_cpa
-            else:
-                t_cpa, t = math.inf, 0.0
-            d_n, d_e = r_n + v_n * t, r_e + v_e * t
-            d_cpa = math.sqrt(d_n * d_n + d_e * d_e)  # hypot up to round-off, at a tenth of its cost
+            t_cpa, d_cpa = cpa_pair(r_n, r_e, v_n, v_e, RELATIVE_SPEED_EPS)
             distance = math.sqrt(r_n * r_n + r_e * r_e)
             tcpa_out[b, j], dcpa_out[b, j], range_out[b, j] = t_cpa, d_cpa, distance
             code = int(state[b, j])
@@ -206,8 +191,8 @@ def _track(p_own, psi_own, v_own, p_tgt, psi_tgt, v_tgt, valid, thresholds, stat
                 if (t_cpa < 0.0 or t_cpa == math.inf) and distance > clear:
                     code = _NONE
             elif 0.0 <= t_cpa < tcpa_max and d_cpa < dcpa_max and distance < detection:  # Rule 7 risk
-                beta = _wrap_pi(_wrap_pi(math.atan2(r_e, r_n)) - psi_own[b, ho])
-                alpha = _wrap_pi(_wrap_pi(math.atan2(-r_e, -r_n)) - psi_tgt[b, ht])
+                beta = wrap_angle(wrap_angle(math.atan2(r_e, r_n)) - psi_own[b, ho])
+                alpha = wrap_angle(wrap_angle(math.atan2(-r_e, -r_n)) - psi_tgt[b, ht])
                 if abs(alpha) > sector:
                     code = _OVERTAKING
                 elif abs(beta) > sector:

@@ -24,7 +24,7 @@ the course at the onset (a give-way vessel may slow down instead), no port alter
 (head-on) and no crossing ahead of the target (give-way); crossing stand-on and being overtaken (Rule 17) hold
 course and speed, never alter to port, and leave the risk to the give-way vessel until the held course would
 bring any vessel within the safety distance in ``stand_on_danger_s`` (Rule 17(b), or another vessel's encounter
-asks for action); overtaking (Rule 13) keeps at least ``overtaking_distance_m``.
+asks for action); overtaking (Rule 13) keeps at least ``overtaking_factor`` times the compliance check's distance (at most d_safe plus a turning radius).
 """
 
 from __future__ import annotations
@@ -33,9 +33,15 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj.colregs import Encounter, cpa
+from usv_mj.colregs import Encounter
 from usv_mj.control.config import BaselineConfig
-from usv_mj.frames import wrap_pi
+from usv_mj.control.kernels import (
+    rollout_kernel,
+    static_clearance_kernel,
+    vessel_cost_kernel,
+    vessel_geometry_kernel,
+)
+from usv_mj.geometry import wrap_pi
 
 
 @dataclasses.dataclass
@@ -54,27 +60,32 @@ class Rollout:
 
 
 def rollout(position: np.ndarray, course: np.ndarray, speed: np.ndarray, candidate_course: np.ndarray,
-            candidate_speed: np.ndarray, turn_rate: np.ndarray, time_constant: np.ndarray, drift: np.ndarray,
-            config: BaselineConfig) -> Rollout:
+            candidate_speed: np.ndarray, turn_rate: np.ndarray, time_constant: np.ndarray, turn_lag: np.ndarray,
+            drift: np.ndarray, config: BaselineConfig) -> Rollout:
     """Turn phase of candidates (B, K) from the ego's ``position`` (B, 2), course (rad) and speed (m/s) (B,).
 
-    ``turn_rate`` (rad/s) and ``time_constant`` (s) are per sim, (B,); ``drift`` (B, K, 2) m/s is the velocity
-    the current adds to each candidate's over the ground (it builds up with the same time constant).
+    ``turn_rate`` (rad/s), ``time_constant`` (s) and ``turn_lag`` (s) are per sim, (B,), from the hull
+    (:func:`usv_mj.control.dynamics.hull_figures`): the course turns at ``turn_rate`` from ``turn_lag`` on and the
+    speed follows a first-order lag; ``drift`` (B, K, 2) m/s is the velocity the current adds to each candidate's
+    over the ground (it builds up with the same time constant).
     """
-    n = max(1, int(round(config.maneuver_time_s / config.rollout_dt_s)))
-    dt = config.maneuver_time_s / n
-    times = dt * np.arange(1, n + 1)
-    middle = times - 0.5 * dt
-    change = wrap_pi(candidate_course - course[:, None])[..., None]  # (B, K, 1)
-    turned = np.sign(change) * np.minimum(np.abs(change), turn_rate[:, None, None] * middle)
-    chi = course[:, None, None] + turned  # (B, K, n)
-    decay = np.exp(-middle / time_constant[:, None, None])
-    u = candidate_speed[..., None] + (speed[:, None, None] - candidate_speed[..., None]) * decay
-    velocity = u[..., None] * np.stack([np.cos(chi), np.sin(chi)], axis=-1) + drift[:, :, None] * (1 - decay[..., None])
-    positions = position[:, None, None, :] + np.cumsum(dt * velocity, axis=2)
-    direction = np.stack([np.cos(candidate_course), np.sin(candidate_course)], -1)
-    end_velocity = candidate_speed[..., None] * direction + drift
+    times = rollout_times(config)
+    b, k = candidate_course.shape
+    positions, end_velocity, direction = np.empty((b, k, len(times), 2)), np.empty((b, k, 2)), np.empty((b, k, 2))
+    rollout_kernel(*_contiguous(position, course, speed, candidate_course, candidate_speed, turn_rate, time_constant,
+                                turn_lag, drift), times, positions, end_velocity, direction)
     return Rollout(times, positions, end_velocity, positions[:, :, -1], direction)
+
+
+def rollout_times(config: BaselineConfig) -> np.ndarray:
+    """Sample times (s) of the turn phase: ``maneuver_time_s`` in steps of about ``rollout_dt_s``, from dt."""
+    n = max(1, int(round(config.maneuver_time_s / config.rollout_dt_s)))
+    return config.maneuver_time_s / n * np.arange(1, n + 1)
+
+
+def _contiguous(*arrays: np.ndarray) -> list[np.ndarray]:
+    """C-contiguous float64 copies (where needed) of kernel inputs."""
+    return [np.ascontiguousarray(a, dtype=float) for a in arrays]
 
 
 def chart_samples(config: BaselineConfig) -> int:
@@ -138,8 +149,8 @@ def vessel_geometry(track: Rollout, position: np.ndarray, target_position: np.nd
                     horizon: float) -> VesselGeometry:
     """Distances, times and passing sides of every candidate against every target (constant velocities).
 
-    Only the valid targets are computed (the slots are compacted to the largest valid count of the batch);
-    invalid ones get an infinite distance.
+    One compiled loop (:func:`usv_mj.control.kernels.vessel_geometry_kernel`); invalid targets get an infinite
+    distance at the horizon.
 
     Args:
         track: :func:`rollout` of the candidates.
@@ -150,59 +161,13 @@ def vessel_geometry(track: Rollout, position: np.ndarray, target_position: np.nd
         horizon: Prediction horizon (s).
     """
     b, k, t = *track.end_position.shape[:2], valid.shape[1]
-    width = int(valid.sum(axis=1).max(initial=0))
-    order = np.argsort(~valid, axis=1, kind="stable")[:, :width]  # valid slots first
-    take = lambda a: np.take_along_axis(a, order if a.ndim == 2 else order[..., None], axis=1)  # noqa: E731
-    compact = _vessel_geometry(track, position, take(target_position), take(target_velocity),
-                               take(target_heading), horizon)
-    out = VesselGeometry(np.full((b, k, t), np.inf), np.full((b, k, t), horizon), np.zeros((b, k, t), bool),
-                         np.zeros((b, k, t), bool))
-    index = np.broadcast_to(order[:, None], (b, k, width))
-    for name in ("min_distance", "min_time", "target_to_starboard", "crossed_ahead"):
-        np.put_along_axis(getattr(out, name), index, getattr(compact, name), axis=2)
+    out = VesselGeometry(np.empty((b, k, t)), np.empty((b, k, t)), np.empty((b, k, t), bool),
+                         np.empty((b, k, t), bool))
+    vessel_geometry_kernel(*_contiguous(track.positions, track.times, track.end_position, track.end_velocity,
+                                        track.direction, position, target_position, target_velocity,
+                                        target_heading), np.ascontiguousarray(valid, bool), float(horizon),
+                           out.min_distance, out.min_time, out.target_to_starboard, out.crossed_ahead)
     return out
-
-
-def _vessel_geometry(track: Rollout, position: np.ndarray, target_position: np.ndarray,
-                     target_velocity: np.ndarray, target_heading: np.ndarray, horizon: float) -> VesselGeometry:
-    """:func:`vessel_geometry` for every target slot given."""
-    t_m, times = track.times[-1], track.times
-    # Turn phase, sampled: own - target offsets by component (B, K, T, n); hypot beats a norm over a size-2 axis.
-    own_n, own_e = track.positions[..., 0][:, :, None], track.positions[..., 1][:, :, None]
-    tn, te = target_position[..., 0][:, None, :, None], target_position[..., 1][:, None, :, None]
-    wn, we = target_velocity[..., 0][:, None, :, None], target_velocity[..., 1][:, None, :, None]
-    dn, de = own_n - (tn + wn * times), own_e - (te + we * times)
-    sampled = np.hypot(dn, de)
-    k = np.argmin(sampled, axis=-1)
-    near = np.take_along_axis(sampled, k[..., None], axis=-1)[..., 0]
-    # After the turn: analytic CPA from the end of the turn, clipped to [0, horizon - t_m].
-    p_end, v_end = track.end_position[:, :, None], track.end_velocity[:, :, None]  # (B, K, 1, 2)
-    q_end = (target_position + target_velocity * t_m)[:, None]  # (B, 1, T, 2)
-    w = target_velocity[:, None]
-    tcpa, _ = cpa(p_end, v_end, q_end, w)
-    tau = np.clip(np.where(np.isfinite(tcpa), tcpa, horizon), 0.0, max(horizon - t_m, 0.0))
-    rel, rel_v = q_end - p_end, w - v_end
-    pass_n, pass_e = rel[..., 0] + rel_v[..., 0] * tau, rel[..., 1] + rel_v[..., 1] * tau  # target - own at CPA
-    later = np.hypot(pass_n, pass_e)
-    use_later = later < near
-    min_distance = np.where(use_later, later, near)
-    min_time = np.where(use_later, t_m + tau, times[k])
-    starboard = track.direction[..., 0][:, :, None] * pass_e - track.direction[..., 1][:, :, None] * pass_n > 0.0
-    # Crossing the target's heading line ahead of its bow: sampled in the turn phase (from now), analytic after.
-    hn, he = np.cos(target_heading)[:, None, :, None], np.sin(target_heading)[:, None, :, None]
-    lateral, along = hn * de - he * dn, hn * dn + he * de
-    now_n, now_e = position[:, None, None, 0:1] - tn, position[:, None, None, 1:2] - te  # (B, 1, T, 1)
-    lateral0, along0 = hn * now_e - he * now_n, hn * now_n + he * now_e
-    flips = ((np.sign(lateral[..., :1]) != np.sign(lateral0)) & (along[..., :1] + along0 > 0)).any(axis=-1) | (
-        (np.sign(lateral[..., 1:]) != np.sign(lateral[..., :-1])) & (along[..., 1:] + along[..., :-1] > 0)).any(-1)
-    hn, he = hn[..., 0], he[..., 0]
-    d0n, d0e = -rel[..., 0], -rel[..., 1]  # own - target at t_m
-    rate = hn * -rel_v[..., 1] + he * rel_v[..., 0]  # z of h x (v_end - w)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(np.abs(rate) > 1e-9, -(hn * d0e - he * d0n) / np.where(np.abs(rate) > 1e-9, rate, 1.0), -1.0)
-    along_s = hn * (d0n - rel_v[..., 0] * s) + he * (d0e - rel_v[..., 1] * s)
-    later_cross = (s > 0.0) & (s < horizon - t_m) & (along_s > 0.0)
-    return VesselGeometry(min_distance, min_time, starboard, flips | later_cross)
 
 
 def static_clearance(track: Rollout, clearance, floor_speed: np.ndarray, reach: np.ndarray, limit: np.ndarray,
@@ -217,26 +182,16 @@ def static_clearance(track: Rollout, clearance, floor_speed: np.ndarray, reach: 
     not checked (a candidate that heads for its waypoint turns there onto the next, clear leg). ``clearance`` is a
     :class:`~usv_mj.control.guidance.ClearanceMap`.
     """
-    t_m = track.times[-1]
-    speed = np.linalg.norm(track.end_velocity, axis=-1)
-    heading = track.direction
-    distance = np.maximum(speed * max(config.static_horizon_s - t_m, 0.0), reach[:, None])  # (B, K)
+    b, k = track.end_position.shape[:2]
     m = chart_samples(config)
-    d = distance[..., None] * (np.arange(1, m + 1) / m)  # (B, K, m)
-    straight = track.end_position[:, :, None] + heading[:, :, None] * d[..., None]
-    if track.follow is not None:
-        straight[:, track.follow[0]] = track.follow[1]
-    points = np.concatenate([track.positions, straight], axis=2)
-    times = np.concatenate([np.broadcast_to(track.times, (*d.shape[:2], len(track.times))),
-                            t_m + d / np.maximum(speed, floor_speed[:, None])[..., None]], axis=-1)
-    times = np.minimum(times, (1.0 - 1e-9) * config.static_horizon_s)  # all of the reach counts
-    steps = np.linalg.norm(np.diff(track.positions, axis=2, prepend=track.positions[:, :, :1]), axis=-1)
-    arc = np.cumsum(steps, axis=-1)  # (B, K, n), from the first sample (ignoring the first step's length)
-    travelled = np.concatenate([arc, arc[..., -1:] + d], axis=-1)
-    value = np.where(travelled <= limit[..., None], clearance(points), np.inf)  # (B, K, n + m)
-    k = np.argmin(value, axis=-1)
-    pick = lambda a: np.take_along_axis(a, k[..., None], axis=-1)[..., 0]  # noqa: E731
-    return pick(value), pick(times)
+    index, follow = (-1, np.zeros((b, m, 2))) if track.follow is None else track.follow
+    value, when = np.empty((b, k)), np.empty((b, k))
+    static_clearance_kernel(*_contiguous(track.positions, track.times, track.end_position, track.end_velocity,
+                                         track.direction), int(index),
+                            *_contiguous(follow, floor_speed, reach, np.broadcast_to(limit, (b, k))),
+                            clearance.field, *_contiguous(clearance.origin, clearance.resolution),
+                            float(config.static_horizon_s), m, value, when)
+    return value, when
 
 
 def severity(distance: np.ndarray, time: np.ndarray, hard: np.ndarray, comfort: np.ndarray,
@@ -256,42 +211,52 @@ def severity(distance: np.ndarray, time: np.ndarray, hard: np.ndarray, comfort: 
     return np.where(inside, 1.0 + depth + soon, 0.0), np.where(inside, 0.0, config.w_proximity * soft)
 
 
-def safety_cost(vessel: np.ndarray, chart: np.ndarray, config: BaselineConfig) -> np.ndarray:
-    """w_collision times the worst violation grade of a candidate, (B, K), from the vessel grades (B, K, T) and
-    the chart grade (B, K) (weighted by ``chart_factor``), plus ``multiple_factor`` of the others: many
-    predicted conflicts with vessels that may still give way must not outweigh one certain grounding."""
-    chart = config.chart_factor * chart
-    worst = np.maximum(vessel.max(axis=-1, initial=0.0), chart)
-    total = vessel.sum(axis=-1) + chart
-    return config.w_collision * (worst + config.multiple_factor * (total - worst))
+def vessel_costs(geometry: VesselGeometry, valid: np.ndarray, hard: np.ndarray, comfort: np.ndarray,
+                 horizon: np.ndarray, code: np.ndarray, candidate_course: np.ndarray, candidate_speed: np.ndarray,
+                 reference_course: np.ndarray, reference_speed: np.ndarray, acted: np.ndarray, late: np.ndarray,
+                 hopeless: np.ndarray, config: BaselineConfig) -> tuple[np.ndarray, ...]:
+    """Costs of every candidate (B, K) against all perceived targets, in one compiled loop
+    (:func:`usv_mj.control.kernels.vessel_cost_kernel`).
 
-
-def colregs_cost(code: np.ndarray, alteration: np.ndarray, speed_ratio: np.ndarray, geometry: VesselGeometry,
-                 acted: np.ndarray, late: np.ndarray, hopeless: np.ndarray, config: BaselineConfig) -> np.ndarray:
-    """COLREGs preference cost (B, K, T) of every candidate against every target in an encounter.
-
-    The stand-on duty to hold course and speed is one per sim, not per target: see :func:`hold_cost`.
+    Per target the violation grade and the proximity cost are :func:`severity`'s (hard distance ``hard``, comfort
+    distance ``comfort`` (m) and ``horizon`` (s), each (B, T)). COLREGs preferences (per target, w_colregs each,
+    Kuwata et al. §III-B): head-on (Rule 14) a port alteration, no starboard alteration of ``min_alteration_deg``
+    from the course at the onset (``reference_course``) and a starboard-to-starboard pass; crossing give-way (Rules
+    15, 16) crossing ahead of the target or (one cost for either or both) no apparent action (no such turn, or the turn comes too late, ``late``,
+    and no slowing to ``apparent_speed_fraction`` of ``reference_speed``) unless ``acted`` already or ``hopeless``,
+    and half a cost for a port alteration before acting; stand-on and overtaken (Rule 17) a port alteration. The
+    stand-on duty to hold course and speed is one per sim: :func:`hold_cost`.
 
     Args:
-        code: Latched :class:`~usv_mj.colregs.Encounter` codes of the targets still ahead of their CPA, (B, T)
-            (``NONE`` elsewhere).
-        alteration: Candidate course minus the ego's course at each encounter's onset (rad), (B, K, T).
-        speed_ratio: Candidate speed over the speed at the onset, (B, K, T).
-        geometry: :func:`vessel_geometry` of the candidates.
-        acted: Whether the ego has already taken its apparent action in a give-way or head-on encounter, (B, T).
-        late: Whether a give-way turn could no longer be completed early enough before the CPA (Rule 16), so
-            that only a speed reduction still counts as early action, (B, T).
-        hopeless: Whether not even that is early enough any more (no apparent-action preference then), (B, T).
+        geometry: :func:`vessel_geometry` of the candidates; ``valid`` (B, T) the perceived targets.
+        code: Latched :class:`~usv_mj.colregs.Encounter` codes of the targets still ahead of their CPA (B, T).
+        candidate_course, candidate_speed: The candidates (rad, m/s), (B, K).
+        reference_course, reference_speed: The ego's course and speed at each encounter's onset, (B, T).
+        acted, late, hopeless: (B, T) bool, see above.
+
+    Returns:
+        ``(worst, total, proximity, colregs)``, each (B, K): the worst and the summed violation grades, the summed
+        proximity cost and the summed COLREGs cost.
     """
-    code, acted = code[:, None], acted[:, None]
-    port = (alteration < -np.deg2rad(config.port_tolerance_deg)).astype(float)
-    no_turn = (alteration < np.deg2rad(config.min_alteration_deg)) & ~acted
-    no_action = ((no_turn | late[:, None]) & ~acted & ~hopeless[:, None]
-                 & (speed_ratio > config.apparent_speed_fraction))
-    head_on = (code == Encounter.HEAD_ON) * (port + no_turn + geometry.target_to_starboard)
-    give_way = (code == Encounter.CROSSING_GIVE_WAY) * (geometry.crossed_ahead + no_action + 0.5 * port * ~acted)
-    stand_on = ((code == Encounter.CROSSING_STAND_ON) | (code == Encounter.OVERTAKEN)) * port
-    return config.w_colregs * (head_on + give_way + stand_on)
+    b, k = candidate_course.shape
+    out = [np.empty((b, k)) for _ in range(4)]
+    params = np.array([config.w_proximity, config.w_colregs, np.deg2rad(config.port_tolerance_deg),
+                       np.deg2rad(config.min_alteration_deg), config.apparent_speed_fraction])
+    flags = [np.ascontiguousarray(a, bool) for a in (geometry.target_to_starboard, geometry.crossed_ahead, valid)]
+    vessel_cost_kernel(*_contiguous(geometry.min_distance, geometry.min_time), *flags,
+                       *_contiguous(hard, comfort, horizon), np.ascontiguousarray(code, np.int64),
+                       *_contiguous(candidate_course, candidate_speed, reference_course, reference_speed),
+                       *[np.ascontiguousarray(a, bool) for a in (acted, late, hopeless)], params, *out)
+    return tuple(out)
+
+
+def safety_cost(worst: np.ndarray, total: np.ndarray, chart: np.ndarray, config: BaselineConfig) -> np.ndarray:
+    """w_collision times the worst violation grade of a candidate, (B, K), from the worst and summed vessel grades
+    (B, K) and the chart grade (B, K) (weighted by ``chart_factor``), plus ``multiple_factor`` of the others: many
+    predicted conflicts with vessels that may still give way must not outweigh one certain grounding."""
+    chart = config.chart_factor * chart
+    high = np.maximum(worst, chart)
+    return config.w_collision * (high + config.multiple_factor * (total + chart - high))
 
 
 def hold_cost(hold: np.ndarray, change: np.ndarray, speed_ratio: np.ndarray, config: BaselineConfig) -> np.ndarray:

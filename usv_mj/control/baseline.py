@@ -20,10 +20,14 @@ Each control step, for every sim at once (no Python loop over sims or vessels):
 4. **Control.** The heading and speed :class:`usv_mj.traffic.Autopilot` turns the choice into [δ, τ]; the
    heading command is the chosen course over ground less a low-passed crab angle, frozen during encounters
    judged on heading (head-on, stand-on), so that limits on course changes there are limits on heading changes.
+   Its heading gains are pole-placed on the hull's Nomoto model (:mod:`usv_mj.control.dynamics`).
 
 It reads only what the ego may know: ``env.perception`` (noisy, delayed), the chart and waypoints
 (``env.scene``, ``env.scenarios``), the current waypoint ``env._waypoint``, the ego's encounter codes
-``env.ego_tracker`` and its own hull (length, top speed).
+``env.ego_tracker`` and its own hull: every figure of its own motion it predicts with (top speed, turn rate and
+turn lag, speed time constant, turning radius) and the autopilot's heading gains come from the sim's Fossen
+parameters (:func:`~usv_mj.control.dynamics.hull_figures`), so the same thresholds hold on the usv16 and on
+Task_Heavy's hull.
 """
 
 from __future__ import annotations
@@ -34,23 +38,21 @@ import numpy as np
 
 from usv_mj.colregs import Encounter
 from usv_mj.control.avoidance import (
-    colregs_cost,
     follow_guidance,
     hold_cost,
     rollout,
     safety_cost,
     severity,
     static_clearance,
+    vessel_costs,
     vessel_geometry,
 )
 from usv_mj.control.config import BaselineConfig
+from usv_mj.control.dynamics import hull_figures
 from usv_mj.control.guidance import ClearanceMap, los_course
 from usv_mj.control.replan import Detours
-from usv_mj.frames import wrap_pi
-from usv_mj.traffic import Autopilot, hull_max_speed
-
-#: Hull length (m) the rollout's turn rate and speed time constant are given for (the usv16).
-REFERENCE_LENGTH = 16.0
+from usv_mj.geometry import wrap_pi
+from usv_mj.traffic import Autopilot
 
 
 class BaselineController:
@@ -90,6 +92,8 @@ class BaselineController:
         self.detours = Detours(b, self.config.replan_cooldown_s)
         self.autopilot = Autopilot(np.ones((b, 1)), np.ones((b, 1)), self.config.autopilot, env.dt)
         self.length, self.max_speed = np.ones(b), np.ones(b)
+        self.turn_rate, self.speed_time_constant, self.turn_lag = np.ones(b), np.ones(b), np.zeros(b)
+        self.heading_gain_ratio, self.turning_radius = np.ones(b), np.ones(b)
         self.previous_course, self.previous_speed = np.zeros(b), np.zeros(b)
         self.previous_nominal, self._blocked = np.ones(b, bool), np.zeros(b, bool)
         self.crab, self.current = np.zeros(b), np.zeros((b, 2))
@@ -104,9 +108,18 @@ class BaselineController:
         for i in rows:  # one raster per new episode (not on the per-step path)
             self.clearance.set(int(i), env.scenarios[i], self.config.wall_margin_m)
         self.detours.reset(rows)
-        self.length[rows] = hull.length[rows, 0]
-        self.max_speed[rows] = hull_max_speed(hull)[rows, 0]
-        self.autopilot.reset(rows, max_speed=self.max_speed[rows, None], length=self.length[rows, None])
+        figures = hull_figures(hull, self.config.cruise_speed_fraction, autopilot=self.config.autopilot)
+        self.length[rows], self.max_speed[rows] = figures.length[rows], figures.max_speed[rows]
+        self.turn_rate[rows], self.turn_lag[rows] = figures.turn_rate[rows], figures.turn_lag[rows]
+        self.speed_time_constant[rows] = figures.surge_time_constant[rows]
+        self.turning_radius[rows] = figures.turning_radius[rows]
+        # The autopilot's k_p is common to its slots: the heading error it sees is scaled by k_p / k_p,0 (and its
+        # k_i divided by that ratio), which gives each sim its own pole-placed [k_p, k_d, k_i].
+        kp, kd, ki = figures.heading_gains[rows].T
+        self.heading_gain_ratio[rows] = kp / self.config.autopilot.heading_kp
+        self.autopilot.reset(rows, max_speed=self.max_speed[rows, None])
+        self.autopilot.heading_kd[rows, 0] = kd
+        self.autopilot.heading_ki[rows, 0] = ki / self.heading_gain_ratio[rows]
         self.previous_course[rows] = env.perception.ego_eta[rows, 2]
         self.previous_speed[rows], self.previous_nominal[rows], self._blocked[rows] = 0.0, True, False
         self.crab[rows], self.current[rows] = 0.0, 0.0
@@ -158,12 +171,12 @@ class BaselineController:
         sprinting = cand_speed > desired_speed[:, None] + 1e-9
 
         # Predictions: turn-phase rollouts (drifting with the current when slow), vessels and chart.
-        scale = np.sqrt(length / REFERENCE_LENGTH)
         side = np.stack([-np.sin(cand_course), np.cos(cand_course)], axis=-1)
         slow = np.clip(1.0 - cand_speed / (c.drift_speed_fraction * cruise[:, None]), 0.0, 1.0)
         drift = (slow * np.einsum("bki,bi->bk", side, self.current))[..., None] * side
-        turn_rate, time_constant = np.deg2rad(c.turn_rate_deg_s) / scale, c.speed_time_constant_s * scale
-        track = rollout(position, course, speed, cand_course, cand_speed, turn_rate, time_constant, drift, c)
+        turn_rate, time_constant = self.turn_rate, self.speed_time_constant
+        track = rollout(position, course, speed, cand_course, cand_speed, turn_rate, time_constant, self.turn_lag,
+                        drift, c)
         track = follow_guidance(track, los_index, position, course, speed, desired_speed,
                                 lambda q: los_course(q, leg_start, leg_end, lookahead)[0], turn_rate, time_constant,
                                 c.static_reach_lengths * length, c)
@@ -182,7 +195,9 @@ class BaselineController:
         # stand_on_danger_s (stand-on targets) or the horizon (others); the stand-on targets' later risk is theirs.
         d_safe = (c.safety_factor * (length[:, None] + env.scene.length[:, 1:])
                   + c.safety_margin_lengths * length[:, None])
-        d_safe = np.where(active == Encounter.OVERTAKING, np.maximum(d_safe, c.overtaking_distance_m), d_safe)
+        overtaking = np.minimum(c.overtaking_factor * env.config.colregs.overtaking_min_distance_m,
+                                d_safe + self.turning_radius[:, None])
+        d_safe = np.where(active == Encounter.OVERTAKING, np.maximum(d_safe, overtaking), d_safe)
         short = np.where(stand_on, c.stand_on_danger_s, c.horizon_s)
         danger = valid & (geometry.min_distance[:, hold_index] < d_safe) & (geometry.min_time[:, hold_index] < short)
         hold = holding & ~danger.any(axis=1) & (grounding[:, hold_index] <= 0.0)
@@ -197,17 +212,15 @@ class BaselineController:
                                          / np.maximum(desired_speed[:, None], 1e-9))
         cost = cost + c.w_sprint * sprinting + c.w_stop * (cand_speed <= 1e-9)
         cost = cost + c.w_switch * np.abs(wrap_pi(cand_course - self.previous_course[:, None])) / (0.5 * np.pi)
-        risk, near = severity(geometry.min_distance, geometry.min_time, d_safe[:, None],
-                              c.comfort_factor * d_safe[:, None], horizon[:, None], c)
-        risk, near = np.where(valid[:, None], risk, 0.0), np.where(valid[:, None], near, 0.0)
-        alteration = wrap_pi(cand_course[..., None] - self.reference_course[:, None])
-        ratio = cand_speed[..., None] / np.maximum(self.reference_speed[:, None], 1e-6)
         early = env.config.colregs.early_action_time_s
-        turn_time = np.deg2rad(c.min_alteration_deg) / (np.deg2rad(c.turn_rate_deg_s) / scale)
+        turn_time = np.deg2rad(c.min_alteration_deg) / turn_rate + self.turn_lag
         late = env.ego_tracker.tcpa < early + turn_time[:, None] + 2.0
-        rules = colregs_cost(active, alteration, ratio, geometry, acted, late, env.ego_tracker.tcpa < early + 1.0, c)
+        worst, total, near, rules = vessel_costs(geometry, valid, d_safe, c.comfort_factor * d_safe, horizon, active,
+                                                 cand_course, cand_speed, self.reference_course,
+                                                 self.reference_speed, acted, late,
+                                                 env.ego_tracker.tcpa < early + 1.0, c)
         held = hold_cost(hold, deviation, cand_speed / np.maximum(desired_speed[:, None], 1e-6), c)
-        risky = safety_cost(risk, grounding, c) + near.sum(axis=-1) + shallow + rules.sum(axis=-1) + held
+        risky = safety_cost(worst, total, grounding, c) + near + shallow + rules + held
         cost = cost + risky
         self._blocked = grounding[rows, los_index] > 0.0  # the LOS way is blocked: re-plan (next step)
         best = np.argmin(cost, axis=1)
@@ -218,13 +231,15 @@ class BaselineController:
         is_nominal = (choice == nominal) | (keep & self.previous_nominal)
         self.previous_course, self.previous_speed, self.previous_nominal = chosen_course, chosen_speed, is_nominal
         self._candidates = (cand_course, cand_speed, cost)
-        self._debug = {"vessel": risk, "rules": rules, "chart": grounding, "active": active, "geometry": geometry,
+        self._debug = {"vessel": worst, "rules": rules, "chart": grounding, "active": active, "geometry": geometry,
                        "d_safe": d_safe, "clearance": clearance, "los_index": los_index, "hold_index": hold_index}
         self.last = {"course": chosen_course, "speed": chosen_speed, "desired_course": desired,
                      "desired_speed": desired_speed, "cost": cost[rows, choice], "nominal": is_nominal, "holding": hold}
 
         # 4. Heading (course over ground less the crab angle) and speed autopilot.
-        heading = wrap_pi(chosen_course - self.crab)
+        measured = self.autopilot.measured_course(p.ego_eta[:, None], p.ego_nu[:, None])[:, 0]
+        error = np.clip(self.heading_gain_ratio * wrap_pi(chosen_course - self.crab - measured), -3.0, 3.0)
+        heading = measured + error  # |error| < pi: the autopilot's own wrap keeps its sign
         action = self.autopilot(p.ego_eta[:, None], p.ego_nu[:, None], heading[:, None], chosen_speed[:, None])
         return action[:, 0]
 

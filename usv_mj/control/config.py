@@ -1,7 +1,9 @@
 """Parameters of the classical baseline controller (:mod:`usv_mj.control.baseline`), one frozen dataclass.
 
 Lengths that must scale with the vessel are given in ego lengths L (the usv16 is 16 m, the Task_Heavy Otter 2 m),
-times in seconds, angles in degrees, speeds as fractions of the ego's calm-water top speed u_max.
+times in seconds, angles in degrees, speeds as fractions of the ego's calm-water top speed u_max. What the
+controller predicts of its own motion (turn rate, turn lag, speed time constant, turning radius, heading gains)
+is not configured here: it comes from each sim's hull (:func:`usv_mj.control.dynamics.hull_figures`).
 """
 
 from __future__ import annotations
@@ -9,8 +11,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from usv_mj.colregs.config import check_range
 from usv_mj.traffic import AutopilotConfig
+from usv_mj.validation import check_range
 
 
 def _degrees(owner: str, name: str, values: tuple[float, ...], low: float, high: float) -> tuple[float, ...]:
@@ -62,11 +64,6 @@ class BaselineConfig:
     Allowed (0, 120]."""
     rollout_dt_s: float = 2.5
     """Sample interval of the turn phase (s). Allowed (0, maneuver_time_s]."""
-    turn_rate_deg_s: float = 5.0
-    """Turn rate of the rollout (deg/s) for a 16 m hull; Froude-scaled by sqrt(16 m / L). Allowed (0, 90]."""
-    speed_time_constant_s: float = 3.0
-    """First-order speed response of the rollout (s) for a 16 m hull; Froude-scaled by sqrt(L / 16 m).
-    Allowed (0, 120]."""
 
     # --- safety distances ------------------------------------------------------------------------------------
     safety_factor: float = 1.0
@@ -76,9 +73,11 @@ class BaselineConfig:
     """See ``safety_factor`` (ego lengths). Allowed [0, 20]."""
     comfort_factor: float = 2.0
     """Distances below comfort_factor · d_safe cost a little (graded). Allowed [1, 10]."""
-    overtaking_distance_m: float = 65.0
-    """Smallest d_safe when the ego overtakes (Rule 13: keep out of the way; the compliance check needs
-    50 m). Allowed [0, 1000]."""
+    overtaking_factor: float = 1.3
+    """Smallest d_safe when the ego overtakes (Rule 13: keep out of the way): this times the compliance check's
+    overtaking distance (``ColregsConfig.overtaking_min_distance_m``, 50 m: 65 m for the usv16), but no more than
+    d_safe plus one turning radius of the ego (from that distance it can always turn away; Task_Heavy's 2 m hull
+    turns within 11 m and could never pass a slower vessel on its 300 m map at 65 m). Allowed [0, 10]."""
     static_horizon_s: float = 25.0
     """Static obstacles are checked along the candidate track up to this time (s). Allowed (0, 300]."""
     static_sample_s: float = 3.0
@@ -168,10 +167,9 @@ class BaselineConfig:
                 ("lookahead_lengths", 0, 50, True), ("cruise_speed_fraction", 0, 1, True),
                 ("congestion_range_lengths", 0, 1000, False), ("congestion_slowdown", 0, 1, False),
                 ("min_speed_fraction", 0, 1, False), ("sprint_speed_fraction", 0, 1, False),
-                ("horizon_s", 0, 600, True), ("maneuver_time_s", 0, 120, True), ("turn_rate_deg_s", 0, 90, True),
-                ("speed_time_constant_s", 0, 120, True), ("safety_factor", 0, 10, True),
+                ("horizon_s", 0, 600, True), ("maneuver_time_s", 0, 120, True), ("safety_factor", 0, 10, True),
                 ("safety_margin_lengths", 0, 20, False), ("comfort_factor", 1, 10, False),
-                ("overtaking_distance_m", 0, 1000, False), ("static_horizon_s", 0, 300, True),
+                ("overtaking_factor", 0, 10, False), ("static_horizon_s", 0, 300, True),
                 ("static_floor_speed_fraction", 0, 1, True), ("static_reach_lengths", 0, 100, False),
                 ("static_margin_lengths", 0, 10, False), ("static_comfort_lengths", 0, 20, False),
                 ("wall_margin_m", 0, 100, False), ("min_alteration_deg", 0, 90, True),

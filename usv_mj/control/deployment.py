@@ -15,6 +15,8 @@ Theta* waypoints W and which advances waypoints and guards the timeout):
 
 Every decision's shield status is counted into the episode's metrics: ``shield_interventions`` (decisions
 the shield changed), ``shield_infeasible`` (relaxed or emergency QP solutions), ``emergency_steps``, ``decisions``.
+With the shield and the emergency layer both off (:data:`PLAIN`) the loop applies the controller's proposals as
+they are: a plain run. :func:`usv_mj.control.episodes.run_episodes` runs a fixed set of episodes through it.
 """
 
 from __future__ import annotations
@@ -26,12 +28,15 @@ import numpy as np
 
 from usv_mj.colregs import cpa
 from usv_mj.shield.vessel import VesselShield, VesselShieldConfig
+from usv_mj.validation import check_range
 
 
 @dataclasses.dataclass(frozen=True)
 class DeploymentConfig:
     shield: bool = True
     """Filter every proposal through the CBF-QP shield (paper §3.6)."""
+    emergency: bool = True
+    """Algorithm 2's risk layer: the emergency manoeuvre above ``risk_critical`` and the abort (steps 2-3)."""
     shield_config: VesselShieldConfig = dataclasses.field(default_factory=VesselShieldConfig)
     risk_critical: float = 0.9
     """R(s_t) above which the emergency manoeuvre takes over (in (0, 1])."""
@@ -45,13 +50,11 @@ class DeploymentConfig:
     """[δ, τ] of the emergency manoeuvre: hard to starboard, full astern."""
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.risk_critical <= 1.0:
-            raise ValueError(f"DeploymentConfig.risk_critical = {self.risk_critical!r} must be in (0, 1]")
-        for name in ("risk_time_s", "risk_distance_m"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"DeploymentConfig.{name} = {getattr(self, name)!r} must be > 0")
-        if not (isinstance(self.max_emergency_steps, int) and self.max_emergency_steps >= 1):
-            raise ValueError(f"DeploymentConfig.max_emergency_steps = {self.max_emergency_steps!r} must be an int >= 1")
+        owner = "DeploymentConfig"
+        check_range(owner, "risk_critical", self.risk_critical, 0, 1, low_open=True)
+        check_range(owner, "risk_time_s", self.risk_time_s, 0, np.inf, low_open=True, unit="s")
+        check_range(owner, "risk_distance_m", self.risk_distance_m, 0, np.inf, low_open=True, unit="m")
+        check_range(owner, "max_emergency_steps", self.max_emergency_steps, 1, np.inf, integer=True)
         if len(self.emergency_action) != 2 or not np.all(np.abs(self.emergency_action) <= 1.0):
             raise ValueError(f"DeploymentConfig.emergency_action = {self.emergency_action!r} must be in [-1, 1]^2")
 
@@ -88,7 +91,7 @@ class Deployment:
         self._episode = env.episode.copy()
         self.last: dict = {}
         """The last decision: ``proposal``, ``action`` (B, 2), ``risk`` (B,), ``emergency`` (B,) and the shield's
-        :class:`~usv_mj.shield.vessel.VesselShieldInfo` as ``shield`` (None without a shield), for diagnostics."""
+        :class:`~usv_mj.shield.records.BatchIntervention` as ``shield`` (None without a shield), for diagnostics."""
 
     def step(self):
         env, config = self.env, self.config
@@ -102,10 +105,13 @@ class Deployment:
             self.shield.set_hull(env.world.hull)  # randomised or reassigned ego hulls
         perception = env.perception
         proposal = np.asarray(self.controller(env), dtype=float)
-        risk = collision_risk(perception, config, env.scene.length)
-        emergency = risk > config.risk_critical
-        self.emergency_count += emergency
-        abort = self.emergency_count > config.max_emergency_steps
+        if config.emergency:
+            risk = collision_risk(perception, config, env.scene.length)
+            emergency = risk > config.risk_critical
+            self.emergency_count += emergency
+            abort = self.emergency_count > config.max_emergency_steps
+        else:
+            risk, emergency, abort = np.zeros(env.num_envs), np.zeros(env.num_envs, bool), None
         action, barriers, counts = proposal.copy(), None, {"decisions": np.ones(env.num_envs)}
         if self.shield is not None:
             scene = env.scene
@@ -115,59 +121,18 @@ class Deployment:
                 polygons=scene.polygons, polygon_mask=scene.polygon_counts > 0, vertex_mask=vertex_mask,
                 vessel_pos=perception.vessel_eta[..., :2], vessel_vel=perception.vessel_velocity,
                 vessel_mask=perception.vessel_valid, vessel_radius=0.5 * scene.length[:, 1:],
-                vessel_yaw_rate=perception.vessel_nu[..., 2])
+                vessel_yaw_rate=perception.vessel_nu[..., 2], bounds=scene.map_size)
             barriers = (info.modified, info.barrier_centre, info.barrier_radius)
             counts["shield_interventions"] = info.modified.astype(float)
             counts["shield_infeasible"] = (info.relaxed | info.emergency).astype(float)
-        action = np.where(emergency[:, None], np.asarray(config.emergency_action), action)
-        counts["emergency_steps"] = emergency.astype(float)
+        if config.emergency:
+            action = np.where(emergency[:, None], np.asarray(config.emergency_action), action)
+            counts["emergency_steps"] = emergency.astype(float)
         self.last = {"proposal": proposal, "action": action, "risk": risk, "emergency": emergency,
                      "shield": info if self.shield is not None else None}
         result = env.step(action, proposal=proposal, barriers=barriers, abort=abort, counts=counts)
         return result
 
 
-def run_deployment(task: str, episodes: int, seed: int, controller_factory: Callable, num_envs: int = 16,
-                   config: DeploymentConfig | None = None, record: bool = False, progress: Callable | None = None,
-                   **task_overrides) -> tuple[list[dict], list]:
-    """Run ``episodes`` seeded episodes of ``task`` through Algorithm 2, batched over ``num_envs`` sims.
-
-    Which episodes count is fixed in advance (sim i's e-th episode counts iff e * num_envs + i < episodes), so slow
-    outcomes are not under-represented and the result is deterministic for (task, episodes, seed, num_envs).
-
-    Args:
-      task: a registered task name.
-      controller_factory: ``factory(env) -> controller`` with ``controller(env) -> (B, 2)`` proposals.
-      config: shield and risk settings (default: shield on).
-      record: also return the :class:`~usv_mj.tasks.episode.EpisodeRecord` of each counted episode.
-      progress: called as ``progress(done, episodes)`` when counted episodes end.
-
-    Returns:
-      (episode metric dicts in the order they ended, their records (empty without ``record``)).
-    """
-    import math
-
-    from usv_mj.tasks import MaritimeEnv, task_config
-
-    if not (isinstance(episodes, int) and episodes >= 1):
-        raise ValueError(f"episodes = {episodes!r} must be an integer >= 1")
-    num_envs = max(1, min(int(num_envs), episodes))
-    env = MaritimeEnv(task_config(task, **task_overrides), num_envs=num_envs, seed=seed, record=record)
-    deployment = Deployment(env, controller_factory(env), config)
-    results, records = [], []
-    limit = (int(math.ceil(env.config.time_limit_s / env.dt)) + 2) * -(-episodes // num_envs)
-    for _ in range(limit):
-        step = deployment.step()
-        finished = len(env.records) - len(step.episodes) if record else 0
-        for k, info in enumerate(step.episodes):
-            if info["episode"] * num_envs + info["env"] < episodes:
-                results.append({"task": task, **info})
-                if record:
-                    records.append(env.records[finished + k])
-        if record:
-            env.records.clear()
-        if step.episodes and progress is not None:
-            progress(min(len(results), episodes), episodes)
-        if len(results) >= episodes:
-            return results, records
-    raise RuntimeError(f"only {len(results)} of {episodes} episodes ended within {limit} steps")
+PLAIN = DeploymentConfig(shield=False, emergency=False)
+"""The controller's proposals applied as they are (no shield, no emergency layer)."""

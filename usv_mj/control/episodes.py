@@ -1,94 +1,124 @@
-"""Batched evaluation of the baseline: run seeded episodes of a task and aggregate their metrics."""
+"""The one episode runner: a fixed set of seeded episodes of a task through the deployment loop, batched.
+
+Every evaluation (``usv-mj simulate`` / ``evaluate``, ``bench/baseline_eval.py``, ``bench/edge_case_analysis.py``)
+runs its episodes here, through Algorithm 2's :class:`~usv_mj.control.deployment.Deployment`; with
+:data:`~usv_mj.control.deployment.PLAIN` (the default: no shield, no emergency layer) it is a plain controller run.
+
+**Which episodes.** The set is fixed before the run: episode indices 0..n-1 (or any given indices, e.g. the ones
+a resumed run still lacks). Episode k is played with ``MaritimeEnv.reset(ids, episodes=k)``, so its scenario,
+domain draws, sensor noise and traffic draws depend on (task, seed, k) alone: ``num_envs`` changes only the speed.
+Slow outcomes (timeouts) are not under-represented, since no episode is dropped for ending late.
+
+**Scheduling.** B = min(num_envs, n) sims; whenever a sim's episode ends, it starts the next episode of the set
+that no sim has started yet. Sims left without one play spare episodes (indices past the set) that are not
+counted, until the last counted episode ends.
+
+**Hooks.** ``on_step(deployment, step, ended)`` runs after every decision, before finished sims are reset (their
+final state is still in ``deployment.env``); ``ended`` holds the metric dicts, with the sim ``"env"``, of the counted
+episodes that ended on that step. ``on_episode(info, record)`` receives each counted episode as it ends (its
+record with ``record=True``, else None), e.g. to write it to disk at once.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
-from usv_mj.colregs.compliance import wilson_interval
-from usv_mj.control.baseline import BaselineController
-from usv_mj.control.config import BaselineConfig
+from usv_mj.control.deployment import PLAIN, Deployment, DeploymentConfig
+
+StepHook = Callable[[Deployment, object, list], None]
+"""``on_step(deployment, step_result, ended_metric_dicts)``."""
+EpisodeHook = Callable[[dict, object], None]
+"""``on_episode(metrics, record_or_None)``."""
 
 
-def run_episodes(task_name: str, episodes: int, seed: int, num_envs: int = 32, config: BaselineConfig | None = None,
-                 controller: Callable | None = None, progress: Callable[[int, int], None] | None = None,
-                 **task_overrides) -> list[dict]:
-    """Run ``episodes`` episodes of a task with the baseline (or ``controller``), batched over ``num_envs`` sims.
+def episode_set(episodes: int | Iterable[int]) -> list[int]:
+    """The sorted episode indices of ``episodes``: a count n >= 1 (indices 0..n-1), or distinct indices >= 0."""
+    if isinstance(episodes, int | np.integer) and not isinstance(episodes, bool):
+        if episodes < 1:
+            raise ValueError(f"run_episodes: episodes must be an integer >= 1, got {episodes!r}")
+        return list(range(int(episodes)))
+    indices = sorted(int(k) for k in episodes)
+    if any(k < 0 for k in indices) or len(set(indices)) != len(indices):
+        raise ValueError(f"run_episodes: episode indices must be distinct integers >= 0, got {indices!r}")
+    return indices
 
-    The episodes evaluated are fixed in advance, not by how fast they end: sim i's e-th episode counts iff
-    ``e * num_envs + i < episodes`` (scenario ``generate(distribution, i * 100003 + e, seed)``), so slow
-    outcomes (timeouts) are not under-represented. Sims that are done keep running until the last counted
-    episode ends. Deterministic for a given (task, episodes, seed, num_envs, config).
+
+def run_episodes(task: str, episodes: int | Sequence[int], seed: int, controller: Callable | None = None, *,
+                 num_envs: int = 16, config: DeploymentConfig = PLAIN, record: bool = False,
+                 on_step: StepHook | None = None, on_episode: EpisodeHook | None = None,
+                 progress: Callable[[int, int], None] | None = None, **task_overrides) -> list[dict]:
+    """Run a fixed set of seeded episodes of ``task`` through the deployment loop, batched over ``num_envs`` sims.
 
     Args:
-        task_name: One of :data:`usv_mj.tasks.ALL_TASKS`.
-        episodes: How many episodes, >= 1.
+        task: A registered task name (:data:`usv_mj.tasks.ALL_TASKS`).
+        episodes: How many (indices 0..n-1), or which episode indices (see :func:`episode_set`).
         seed: Seed of the scenarios, domain randomisation, sensors and traffic.
-        num_envs: B.
-        config: Baseline parameters (default ``BaselineConfig()``).
-        controller: Any callable ``controller(env) -> actions (B, 2)`` instead of the baseline.
-        progress: Called as ``progress(done, episodes)`` whenever counted episodes end.
-        **task_overrides: Fields of the :class:`~usv_mj.tasks.config.TaskConfig` to override.
+        controller: ``factory(env) -> controller`` with ``controller(env) -> (B, 2)`` proposals [δ, τ]
+            (:func:`usv_mj.control.controllers.make_controller`); default: the baseline.
+        num_envs: Sims stepped together (B), >= 1; only the speed depends on it.
+        config: Shield and emergency layer (default :data:`PLAIN`: neither).
+        record: Keep each counted episode's :class:`~usv_mj.tasks.episode.EpisodeRecord` for ``on_episode``.
+        on_step, on_episode: Hooks (module docstring).
+        progress: Called as ``progress(done, total)`` whenever counted episodes end.
+        **task_overrides: Fields of the task's :class:`~usv_mj.tasks.config.TaskConfig` to override.
 
     Returns:
-        The metric dicts of :meth:`MaritimeEnv.step` (plus ``"task"``), in the order the episodes ended (ties
-        by sim index).
+        One metric dict per episode (those of :meth:`MaritimeEnv.step` plus ``"task"``, without the sim index
+        ``"env"``), sorted by episode index.
     """
-    from usv_mj.tasks.registry import task_config
-    from usv_mj.tasks.core import MaritimeEnv
+    from usv_mj.control.controllers import make_controller
+    from usv_mj.tasks import MaritimeEnv, task_config
 
-    if not (isinstance(episodes, int) and episodes >= 1):
-        raise ValueError(f"run_episodes: episodes must be an integer >= 1, got {episodes!r}")
-    if not (isinstance(num_envs, int) and num_envs >= 1):
+    todo = episode_set(episodes)
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
         raise ValueError(f"run_episodes: num_envs must be an integer >= 1, got {num_envs!r}")
-    num_envs = min(num_envs, episodes)
-    env = MaritimeEnv(task_config(task_name, **task_overrides), num_envs=num_envs, seed=seed, auto_reset=True)
-    policy = controller if controller is not None else BaselineController(config or BaselineConfig())
+    factory = controller if controller is not None else make_controller("baseline")
+    b = min(int(num_envs), len(todo))
+    env = MaritimeEnv(task_config(task, **task_overrides), num_envs=b, seed=seed, auto_reset=False, record=record)
+    counted = set(todo)
+    spare = iter(range(todo[-1] + 1, 2**62))  # indices past the set, for sims with nothing left to play
+    queue = iter(todo)
+    env.reset(np.arange(b), episodes=[next(queue) for _ in range(b)])
+    env.records.clear()
+    deployment = Deployment(env, factory(env), config)
+    limit = int(math.ceil(env.config.time_limit_s / env.dt)) + 2  # decisions an episode can last
+    age = np.zeros(b, np.int64)
     results: list[dict] = []
-    limit = int(math.ceil(env.config.time_limit_s / env.dt)) + 2
-    rounds = -(-episodes // num_envs)
-    for _ in range(rounds * limit):
-        step = env.step(policy(env))
-        for info in step.episodes:
-            if info["episode"] * num_envs + info["env"] < episodes:
-                results.append({"task": task_name, **info})
-        if step.episodes and progress is not None:
-            progress(len(results), episodes)
-        if len(results) >= episodes:
-            return results
-    raise RuntimeError(f"run_episodes: only {len(results)} of {episodes} episodes ended within {rounds * limit} "
-                       f"steps; this usually indicates a bug in the env's time limit")
+    while len(results) < len(todo):
+        step = deployment.step()
+        age += 1
+        ended = [info for info in step.episodes if info["episode"] in counted]
+        if on_step is not None:
+            on_step(deployment, step, ended)
+        records = env.records[-len(step.episodes):] if record and step.episodes else [None] * len(step.episodes)
+        env.records.clear()
+        for info, rec in zip(step.episodes, records):
+            if info["episode"] in counted:
+                metrics = {"task": task, **{k: v for k, v in info.items() if k != "env"}}
+                if rec is not None:
+                    rec.meta["metrics"] = metrics  # which sim played it is a scheduling detail
+                results.append(metrics)
+                if on_episode is not None:
+                    on_episode(metrics, rec)
+        if ended and progress is not None:
+            progress(len(results), len(todo))
+        done = np.array([info["env"] for info in step.episodes], dtype=np.int64)
+        if len(done) and len(results) < len(todo):
+            env.reset(done, episodes=[_next(queue, spare) for _ in done])
+            age[done] = 0
+        if (age > limit).any():
+            raise RuntimeError(f"run_episodes: an episode of {task!r} ran past its time limit ({limit} decisions); "
+                               f"this indicates a bug in the env's time limit")
+    return sorted(results, key=lambda e: e["episode"])
 
 
-def aggregate(episodes: Sequence[dict]) -> dict:
-    """Summary of episode metric dicts: rates with 95 % Wilson intervals, pooled CCR, path length, distances.
-
-    ``ccr`` pools the judged encounters of all episodes (passed / judged); ``mean_path_length`` is over the
-    successful episodes (``mean_path_length_all`` over all); ``min_distance`` is the mean of the per-episode
-    minimum distances (m: vessel centre distance or obstacle clearance, whichever is smaller).
-    """
-    n = len(episodes)
-    out: dict = {"episodes": n}
-    outcomes = [e["outcome"] for e in episodes]
-    for name, outcome in (("success", "success"), ("collision", "collision"), ("timeout", "timeout"),
-                          ("out_of_bounds", "out_of_bounds")):
-        k = sum(o == outcome for o in outcomes)
-        out[f"{name}_rate"] = k / n if n else math.nan
-        out[f"{name}_ci95"] = list(wilson_interval(k, n))
-    judged = sum(int(e["encounters_judged"]) for e in episodes)
-    passed = sum(int(e["encounters_passed"]) for e in episodes)
-    out["ccr"] = passed / judged if judged else math.nan
-    out["ccr_ci95"] = list(wilson_interval(passed, judged))
-    out["encounters_judged"] = judged
-    lengths = [e["path_length"] for e in episodes if e["success"]]
-    out["mean_path_length"] = float(np.mean(lengths)) if lengths else math.nan
-    out["mean_path_length_all"] = float(np.mean([e["path_length"] for e in episodes])) if n else math.nan
-    distances = [e["min_distance"] for e in episodes if math.isfinite(e["min_distance"])]
-    out["min_distance"] = float(np.mean(distances)) if distances else math.nan
-    out["mean_time_s"] = float(np.mean([e["time_s"] for e in episodes])) if n else math.nan
-    return out
+def _next(queue, spare) -> int:
+    """The next episode of the set not yet started, else a spare one."""
+    k = next(queue, None)
+    return next(spare) if k is None else k
 
 
-__all__ = ["aggregate", "run_episodes", "wilson_interval"]
+__all__ = ["EpisodeHook", "StepHook", "episode_set", "run_episodes"]

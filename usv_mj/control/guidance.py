@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from usv_mj.control.kernels import clearance_kernel
 from usv_mj.planning import OccupancyGridConfig
 from usv_mj.scenarios.raster import build_grid
 
@@ -95,16 +96,7 @@ class ClearanceMap:
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Clearance (m) at ``[north, east]`` points (B, ..., 2), bilinear between cell centres, shape (B, ...)."""
         b = len(points)
-        flat = points.reshape(b, -1, 2)
-        rows, cols = self.field.shape[1:]
-        u = (flat - self.origin[:, None]) / self.resolution[:, None, None]
-        r0 = np.clip(np.floor(u[..., 0]), 0, rows - 2).astype(np.int64)
-        c0 = np.clip(np.floor(u[..., 1]), 0, cols - 2).astype(np.int64)
-        fr = np.clip(u[..., 0] - r0, 0.0, 1.0)
-        fc = np.clip(u[..., 1] - c0, 0.0, 1.0)
-        base = self.field.reshape(b, -1)
-        index = r0 * cols + c0
-        take = lambda k: np.take_along_axis(base, index + k, axis=1)  # noqa: E731
-        value = ((1 - fr) * ((1 - fc) * take(0) + fc * take(1))
-                 + fr * ((1 - fc) * take(cols) + fc * take(cols + 1)))
-        return value.reshape(points.shape[:-1])
+        flat = np.ascontiguousarray(points, dtype=float).reshape(b, -1, 2)
+        out = np.empty(flat.shape[:2])
+        clearance_kernel(self.field, self.origin, self.resolution, flat, out)
+        return out.reshape(points.shape[:-1])

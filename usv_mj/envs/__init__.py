@@ -4,6 +4,10 @@
 * :class:`~usv_mj.envs.rsl_rl.RslRlVecEnv`: rsl-rl 5.5.1 ``VecEnv`` (torch tensors, TensorDict observation groups).
 * :class:`~usv_mj.envs.gymnasium.MaritimeVectorEnv`: Gymnasium ``VectorEnv`` (numpy, ``SAME_STEP`` autoreset).
 
+The RL adapters clip a policy's actions to [-1, 1] and count the clips (:mod:`usv_mj.envs.actions`); the physics
+API underneath (:class:`~usv_mj.tasks.MaritimeEnv`, :class:`~usv_mj.sim.world.World`) refuses actions outside
+it.
+
 Imported lazily, so ``import usv_mj.envs`` pulls in neither torch, gymnasium nor dm_control.
 """
 

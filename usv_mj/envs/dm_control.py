@@ -7,8 +7,10 @@ No reward, observation or termination logic lives here; everything comes from th
   (one 0.1 s control step; the physics sub-steps happen inside the core), ``step(1)``, ``reset_context()``,
   ``time()`` and a settable ``legacy_step``.
 * :class:`MaritimeTask` maps the dm_control task hooks onto the core: ``initialize_episode`` resets it,
-  ``before_step`` hands it the action, ``get_termination`` returns discount 0.0 on a terminal state and 1.0 on
-  the core's time-limit truncation, ``get_observation`` returns the observation groups of sim 0 as float64.
+  ``before_step`` hands it the action (clipped to the action spec's box and counted in
+  :attr:`MaritimePhysics.clipped_actions`, :mod:`usv_mj.envs.actions`), ``get_termination`` returns discount 0.0
+  on a terminal state and 1.0 on the core's time-limit truncation, ``get_observation`` returns the observation
+  groups of sim 0 as float64.
 
 Usually built through :func:`load`.
 """
@@ -24,6 +26,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
+from usv_mj.envs.actions import clip_actions
 from usv_mj.scenarios import ScenarioSpec
 from usv_mj.tasks.config import TaskConfig
 from usv_mj.tasks.registry import task_config
@@ -49,6 +52,8 @@ class MaritimePhysics:
         self.core = MaritimeEnv(config, num_envs=1, seed=seed, scenarios=scenarios, auto_reset=False,
                                 record=record, sim_ids=[sim_id])
         self._action = np.zeros((1, 2))
+        self.clipped_actions = 0
+        """Steps whose action was clipped to [-1, 1], since construction."""
         self.result: StepResult | None = None
         """The core's result of the last step (None right after a reset)."""
         # The core starts its first episode when it is built; the first reset plays that one, so a dm_control env
@@ -64,8 +69,12 @@ class MaritimePhysics:
         return float(self.core.world.time[0])
 
     def set_action(self, action: np.ndarray) -> None:
-        """The ego action [δ, τ] for the next :meth:`step`."""
-        self._action = np.asarray(action, dtype=float).reshape(1, 2)
+        """The ego action [δ, τ] (2,) for the next :meth:`step`, clipped to [-1, 1] (and counted)."""
+        action = np.asarray(action, dtype=float)
+        if action.shape != (2,):
+            raise ValueError(f"MaritimePhysics.set_action: action must have shape (2,), got {action.shape}")
+        self._action, clipped = clip_actions("MaritimePhysics.set_action", action[None], 1)
+        self.clipped_actions += int(clipped[0])
 
     def step(self, n_sub_steps: int = 1) -> None:
         """Advance one control step (the only step size: ``control.Environment`` must use ``n_sub_steps=1``)."""

@@ -7,6 +7,10 @@ array of per-env observation dicts, ``None`` elsewhere; mask ``infos["_final_obs
 holds the core's episode metrics of the sims that finished (masks ``_<key>``); ``infos["terms"]`` the reward
 terms of every sim on every step.
 
+Actions are clipped to the ``[-1, 1]^2`` box before the core (which refuses anything outside it), as a sampling
+policy needs; ``infos["action_clipped"]`` (B,) marks the envs clipped on the step and :attr:`clipped_actions`
+counts them since construction (:mod:`usv_mj.envs.actions`). A wrong shape or a NaN action raises.
+
 Observations are a ``Dict`` of the core's groups (:mod:`usv_mj.tasks.observations`): float32 ``Box`` for
 ``ego``, ``task``, ``entities`` and ``z_dyn``, ``MultiBinary`` (int8) for ``entity_mask`` and ``adjacency``.
 """
@@ -22,6 +26,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from usv_mj.envs.actions import clip_actions
 from usv_mj.scenarios import ScenarioSpec
 from usv_mj.tasks.config import TaskConfig
 from usv_mj.tasks.core import MaritimeEnv
@@ -60,6 +65,8 @@ class MaritimeVectorEnv(gymnasium.vector.VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.clipped_actions = 0
+        """Env steps whose action was clipped to the box, since construction."""
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -79,8 +86,12 @@ class MaritimeVectorEnv(gymnasium.vector.VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray,
                                                   dict[str, Any]]:
         self._unplayed = False
-        result = self.core.step(np.asarray(actions, dtype=np.float64))
-        infos: dict[str, Any] = {"terms": dict(result.terms), "_terms": np.ones(self.num_envs, bool)}
+        actions, clipped = clip_actions("MaritimeVectorEnv.step", actions, self.num_envs)
+        self.clipped_actions += int(clipped.sum())
+        result = self.core.step(actions)
+        every = np.ones(self.num_envs, bool)
+        infos: dict[str, Any] = {"terms": dict(result.terms), "_terms": every, "action_clipped": clipped,
+                                 "_action_clipped": every}
         if result.final_observation is not None:
             final = self._convert(result.final_observation)
             for episode in result.episodes:

@@ -7,6 +7,8 @@ from the core. Its surprises:
   returned for a done sim is already the first one of its next episode.
 * ``dones`` = terminated | truncated; ``extras["time_outs"]`` = truncated, so PPO bootstraps the value of
   time-limit truncations instead of treating them as terminal.
+* PPO's Gaussian samples leave the action box: :meth:`RslRlVecEnv.step` clips them to [-1, 1] (the core refuses
+  anything outside) and counts them (``extras["action_clipped"]``, ``log["Actions/clipped_fraction"]``).
 * ``episode_length_buf`` is kept for rsl-rl's bookkeeping only; the core's own clock decides truncation, so
   ``learn(init_at_random_ep_len=True)`` does not shorten episodes.
 
@@ -40,6 +42,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from usv_mj.envs.actions import clip_actions
 from usv_mj.scenarios import ScenarioSpec
 from usv_mj.tasks.config import TaskConfig
 from usv_mj.tasks.core import MaritimeEnv
@@ -83,16 +86,23 @@ class RslRlVecEnv(VecEnv):
         self.cfg = {"task": config.name, "num_envs": self.num_envs, "seed": seed, "config": dataclasses.asdict(config)}
         self._term_sums: dict[str, np.ndarray] = {}
         self._obs = self._to_tensordict(self.core.observation)
+        self.clipped_actions = 0
+        """Env steps whose action was clipped to the box, since construction."""
 
     def get_observations(self) -> TensorDict:
         return self._obs
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        result = self.core.step(actions.detach().to("cpu", torch.float64).numpy())
+        """One control step; PPO's sampled actions are clipped to [-1, 1] (``extras["action_clipped"]`` marks the
+        envs, ``extras["log"]["Actions/clipped_fraction"]`` their share, :attr:`clipped_actions` the total)."""
+        actions, clipped = clip_actions("RslRlVecEnv.step", actions.detach().to("cpu", torch.float64).numpy(),
+                                        self.num_envs)
+        self.clipped_actions += int(clipped.sum())
+        result = self.core.step(actions)
         done = result.terminated | result.truncated
         for name, value in result.terms.items():
             self._term_sums[name] = self._term_sums.get(name, 0.0) + value
-        log: dict[str, float] = {}
+        log: dict[str, float] = {"Actions/clipped_fraction": float(clipped.mean())}
         if done.any():  # mjlab style: per-episode sums of each reward term, and the core's episode metrics
             for name, total in self._term_sums.items():
                 log[f"Episode_Reward/{name}"] = float(total[done].mean())
@@ -105,7 +115,7 @@ class RslRlVecEnv(VecEnv):
         self.episode_length_buf[torch.from_numpy(done).to(self.device)] = 0
         self._obs = self._to_tensordict(result.observation)  # after the core's auto-reset of done sims
         extras = {"time_outs": torch.from_numpy(result.truncated.copy()).to(self.device), "log": log,
-                  "episodes": result.episodes}
+                  "episodes": result.episodes, "action_clipped": torch.from_numpy(clipped).to(self.device)}
         rewards = torch.tensor(result.reward, dtype=torch.float32, device=self.device)
         return self._obs, rewards, torch.from_numpy(done.astype(np.int64)).to(self.device), extras
 

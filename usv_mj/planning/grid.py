@@ -23,10 +23,17 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-from matplotlib.path import Path
+
+from usv_mj.geometry import polygon_region_distance
+from usv_mj.validation import check_range
 
 #: Touching tolerance in cells: a segment this close to a cell's square counts as touching it.
 _EPS = 1e-9
+
+#: Most cells a grid may have: 2000 × 2000, e.g. the paper's 1 km map at 0.5 m or 10 km at 5 m. The planners
+#: keep about 250 bytes of Python lists per cell (cost, parent, positions, line-of-sight tables), so this bounds
+#: a plan to about 1 GB of memory and a minute; a finer grid is refused rather than exhausting memory.
+MAX_GRID_CELLS = 4_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,12 +51,8 @@ class OccupancyGridConfig:
     """Clearance in m, >= 0, by which every obstacle is inflated; the planned path keeps at least this far."""
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.resolution) and self.resolution > 0.0):
-            raise ValueError(f"OccupancyGridConfig.resolution must be a finite number > 0 m, got {self.resolution!r}")
-        if not (math.isfinite(self.safety_margin) and self.safety_margin >= 0.0):
-            raise ValueError(
-                f"OccupancyGridConfig.safety_margin must be a finite number >= 0 m, got {self.safety_margin!r}"
-            )
+        check_range("OccupancyGridConfig", "resolution", self.resolution, 0, math.inf, low_open=True, unit="m")
+        check_range("OccupancyGridConfig", "safety_margin", self.safety_margin, 0, math.inf, unit="m")
 
 
 def _as_circles(circles: Iterable[Sequence[float]] | np.ndarray) -> np.ndarray:
@@ -76,24 +79,6 @@ def _as_polygons(polygons: Iterable[Sequence[Sequence[float]]]) -> tuple[np.ndar
             )
         out.append(arr)
     return tuple(out)
-
-
-def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distances from points (P, 2) to segments ``a[e]→b[e]`` (E, 2), shape (P, E), in the input unit."""
-    ab = b - a  # (E, 2)
-    ap = points[:, None, :] - a[None, :, :]  # (P, E, 2)
-    denom = np.maximum(np.einsum("ej,ej->e", ab, ab), 1e-300)
-    t = np.clip(np.einsum("pej,ej->pe", ap, ab) / denom, 0.0, 1.0)
-    return np.linalg.norm(ap - t[..., None] * ab[None], axis=-1)
-
-
-def polygon_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Euclidean distance (m) from points (P, 2) to a closed polygon region (0 inside), shape (P,)."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    edges_a, edges_b = vertices, np.roll(vertices, -1, axis=0)
-    dist = point_segment_distance(points, edges_a, edges_b).min(axis=1)
-    inside = Path(vertices).contains_points(points)
-    return np.where(inside, 0.0, dist)
 
 
 def supercover_cells(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
@@ -224,7 +209,7 @@ class OccupancyGrid:
             d = np.linalg.norm(flat[:, None, :] - self.circles[None, :, :2], axis=-1) - self.circles[None, :, 2]
             best = np.minimum(best, np.maximum(d, 0.0).min(axis=1))
         for vertices in self.polygons:
-            best = np.minimum(best, polygon_distance(flat, vertices))
+            best = np.minimum(best, polygon_region_distance(flat, vertices))
         return best.reshape(p.shape[:-1])
 
     def line_of_sight(self, a: Sequence[float], b: Sequence[float]) -> bool:
@@ -355,18 +340,27 @@ def _runs_clear(prefix: list[int], n_major: int, n_minor: int, a0: float, b0: fl
 
 
 def _grid_shape(map_size: tuple[float, float], resolution: float) -> tuple[int, int]:
-    """``(n_rows, n_cols)`` for a map ``(H, W)`` in m, or ValueError if it is not a whole number of cells."""
+    """``(n_rows, n_cols)`` for a map ``(H, W)`` in m; ValueError unless it is a whole number of cells, at most
+    :data:`MAX_GRID_CELLS` of them."""
     if len(map_size) != 2:
         raise ValueError(f"map_size must be (H, W) in m, got {map_size!r}")
     counts = []
     for name, size in zip(("H (north extent)", "W (east extent)"), map_size):
         n = size / resolution
+        if math.isfinite(size) and size > 0.0 and not n <= MAX_GRID_CELLS:  # also n = inf: checked before round()
+            counts.append(n)
+            continue
         if not (math.isfinite(size) and size > 0.0) or abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
             raise ValueError(
                 f"map_size {name} = {size!r} m must be a positive whole number of cells of resolution "
                 f"{resolution} m (got {n:.4g} cells); pick a resolution that divides the map size"
             )
         counts.append(int(round(n)))
+    if not counts[0] * counts[1] <= MAX_GRID_CELLS:
+        raise ValueError(
+            f"map_size {map_size[0]:g} × {map_size[1]:g} m at {resolution:g} m cells is {counts[0] * counts[1]:.4g} "
+            f"cells, more than the limit of {MAX_GRID_CELLS:,}; use a coarser resolution or a smaller map"
+        )
     return counts[0], counts[1]
 
 
@@ -403,7 +397,7 @@ def _stamp_polygon(blocked: np.ndarray, vertices: np.ndarray, margin: float, res
     corner_n = np.arange(rows.start, rows.stop + 1) * res
     corner_e = np.arange(cols.start, cols.stop + 1) * res
     cn, ce = np.meshgrid(corner_n, corner_e, indexing="ij")
-    near = (polygon_distance(np.stack([cn.ravel(), ce.ravel()], -1), vertices) <= margin).reshape(cn.shape)
+    near = (polygon_region_distance(np.stack([cn.ravel(), ce.ravel()], -1), vertices) <= margin).reshape(cn.shape)
     blocked[rows, cols] |= near[:-1, :-1] | near[1:, :-1] | near[:-1, 1:] | near[1:, 1:]  # (a)
     for north, east in vertices:  # (b): a loop over vertices, each stamp vectorized
         _stamp_disk(blocked, north, east, margin, res)

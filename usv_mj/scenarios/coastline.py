@@ -25,7 +25,7 @@ import dataclasses
 
 import numpy as np
 
-from usv_mj.planning.grid import point_segment_distance
+from usv_mj.geometry import point_segment_distance
 from usv_mj.scenarios.distributions import sample_obstacle_radii
 
 #: Number of bank vertices of a coast band.

@@ -39,6 +39,7 @@ import numpy as np
 
 from usv_mj.scenarios.spec import BEHAVIOURS, ENCOUNTER_TYPES
 from usv_mj.scenarios.validation import vessel_dimensions
+from usv_mj.validation import check_choice, check_interval, check_range
 
 KNOT = 1852.0 / 3600.0  # m/s
 #: Reference map edge of Table 4, m.
@@ -47,13 +48,9 @@ REFERENCE_MAP_SIZE = 1000.0
 REFERENCE_EGO = "usv16"
 #: The ego's nominal cruise speed as a fraction of its calm-water maximum.
 EGO_SPEED_FRACTION = 0.7
-EDGE_CASE_KINDS = ("sudden_swerve", "ghost_vessel", "current_surge", "sensor_dropout")
-
-
-def _pair(owner: str, name: str, value, low: float, high: float) -> None:
-    lo, hi = value
-    if not (math.isfinite(lo) and math.isfinite(hi) and low <= lo <= hi <= high):
-        raise ValueError(f"{owner}.{name} = {value!r} must satisfy {low:g} <= low <= high <= {high:g}")
+EDGE_CASE_KINDS = ("sudden_swerve", "ghost_vessel", "current_surge", "sensor_dropout", "pursuer")
+#: Archetypes of the most aggressive bucket of :func:`assign_archetypes` (``TierConfig.hostile_archetype``).
+HOSTILE_ARCHETYPES = ("adversarial", "pursuer")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +80,10 @@ class TierConfig:
     aggressiveness_beta: tuple[float, float] = (2.0, 5.0)
     """Beta(a, b) of the aggressiveness (Table 4: Beta(2, 5))."""
     archetype_thresholds: tuple[float, float, float] = (0.15, 0.30, 0.45)
-    """Aggressiveness cut points: below the first compliant, then erratic, aggressive, else adversarial."""
+    """Aggressiveness cut points: below the first compliant, then erratic, aggressive, else the hostile archetype."""
+    hostile_archetype: str = "adversarial"
+    """Archetype above the last cut point: "adversarial" (bounded closing) or "pursuer" (the stress test's
+    relentless homing)."""
     forced_archetype: str | None = None
     """Give every vessel this archetype instead of the thresholds."""
     sigma_position: tuple[float, float] = (0.1, 0.1)
@@ -103,19 +103,17 @@ class TierConfig:
 
     def __post_init__(self) -> None:
         name = f"TierConfig(tier={self.tier})"
-        if self.tier not in (1, 2, 3):
-            raise ValueError(f"{name}.tier must be 1, 2 or 3")
-        _pair(name, "obstacle_count", self.obstacle_count, 0, 200)
-        _pair(name, "traffic_count", self.traffic_count, 0, 100)
+        check_choice(name, "tier", self.tier, (1, 2, 3))
+        check_interval(name, "obstacle_count", self.obstacle_count, 0, 200)
+        check_interval(name, "traffic_count", self.traffic_count, 0, 100)
         for field, hi in (("channel_width", 1e4), ("speed_kn", 60.0), ("lead_time_s", 60.0),
                           ("sigma_position", 100.0), ("sigma_heading_deg", 90.0), ("sigma_velocity", 10.0),
                           ("latency_s", 2.0), ("sea_state", 9)):
-            _pair(name, field, getattr(self, field), 0.0, hi)
+            check_interval(name, field, getattr(self, field), 0.0, hi)
         if self.lead_time_s[1] >= 60.0:
             raise ValueError(f"{name}.lead_time_s must stay below the 60 s TCPA threshold of Table 4")
         for field in ("polygon_fraction", "channel_probability"):
-            if not 0.0 <= getattr(self, field) <= 1.0:
-                raise ValueError(f"{name}.{field} must be in [0, 1]")
+            check_range(name, field, getattr(self, field), 0.0, 1.0)
         if min(self.encounter_weights) < 0 or sum(self.encounter_weights) <= 0:
             raise ValueError(f"{name}.encounter_weights must be >= 0 with a positive sum")
         if min(self.aggressiveness_beta) <= 0:
@@ -123,6 +121,9 @@ class TierConfig:
         t = self.archetype_thresholds
         if not 0.0 <= t[0] <= t[1] <= t[2] <= 1.0:
             raise ValueError(f"{name}.archetype_thresholds must be non-decreasing in [0, 1], got {t}")
+        if self.hostile_archetype not in HOSTILE_ARCHETYPES:
+            raise ValueError(f"{name}.hostile_archetype must be one of {HOSTILE_ARCHETYPES}, got "
+                             f"{self.hostile_archetype!r}")
         if self.forced_archetype is not None and self.forced_archetype not in BEHAVIOURS:
             raise ValueError(f"{name}.forced_archetype must be None or one of {BEHAVIOURS}")
         if not (0.0 <= self.current_scale and 0.0 <= self.current_max <= 5.0):
@@ -273,16 +274,17 @@ def sample_aggressiveness(rng: np.random.Generator, size: int, a: float = 2.0, b
 
 
 def assign_archetypes(aggressiveness: np.ndarray, thresholds: tuple[float, float, float] = (0.15, 0.30, 0.45),
-                      forced: str | None = None) -> np.ndarray:
+                      forced: str | None = None, hostile: str = "adversarial") -> np.ndarray:
     """Behaviour archetypes from the aggressiveness (our rule; see the module docstring).
 
-    ``a < t0``: compliant, ``t0 <= a < t1``: erratic, ``t1 <= a < t2``: aggressive, ``a >= t2``: adversarial —
-    the likelier a vessel is to break the rules, the more hostile the way it does; ``forced`` overrides.
+    ``a < t0``: compliant, ``t0 <= a < t1``: erratic, ``t1 <= a < t2``: aggressive, ``a >= t2``: ``hostile``
+    (adversarial, or pursuer in the pursuit stress test) — the likelier a vessel is to break the rules, the more
+    hostile the way it does; ``forced`` overrides.
     """
     a = np.asarray(aggressiveness, float)
     if forced is not None:
         return np.full(a.shape, forced, dtype=object).astype(str)
-    order = np.array(["compliant", "erratic", "aggressive", "adversarial"])
+    order = np.array(["compliant", "erratic", "aggressive", hostile])
     return order[np.searchsorted(np.asarray(thresholds, float), a, side="right")]
 
 
@@ -301,7 +303,7 @@ def traffic_class(speed: float, classes: tuple[str, ...] = ("workboat", "ferry")
 # --- the registry ------------------------------------------------------------------------------------------
 
 _T1, _T2, _T3 = TIER_DEFAULTS[1], TIER_DEFAULTS[2], TIER_DEFAULTS[3]
-_ALL4 = EDGE_CASE_KINDS
+_ALL4 = EDGE_CASE_KINDS[:4]
 _REPLACE = dataclasses.replace
 
 _BUILTIN = (
@@ -339,6 +341,13 @@ _BUILTIN = (
         tiers=(_T1, _T2, _REPLACE(_T3, obstacle_count=(0, 10), channel_probability=0.0, traffic_lambda=6.0,
                                   traffic_count=(2, 12))),
         edge_cases=_ALL4),
+    DistributionConfig(
+        "edge_cases_pursuit", "Pursuit stress test: the edge-case suite with relentless pursuers (top speed, "
+        "re-aimed all episode) in place of the sudden swerve (index % 4 == 0) and of the adversarial traffic",
+        tier_weights=(0.0, 0.0, 1.0),
+        tiers=(_T1, _T2, _REPLACE(_T3, obstacle_count=(0, 10), channel_probability=0.0, traffic_lambda=6.0,
+                                  traffic_count=(2, 12), hostile_archetype="pursuer")),
+        edge_cases=("pursuer", "ghost_vessel", "current_surge", "sensor_dropout")),
 )
 
 _REGISTRY: dict[str, DistributionConfig] = {d.name: d for d in _BUILTIN}

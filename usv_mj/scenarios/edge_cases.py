@@ -4,8 +4,14 @@ Every construction works on a :class:`Draft` (the scenario being built). The two
 vessel first, as ``traffic[0]``, before the regular traffic; the other two are added after the traffic.
 
 * **sudden_swerve**: a fast vessel (16-20 kn, scaled; head-on or crossing 50/50) placed on a *near miss*:
-  its designed DCPA is 80-150 m (scaled), so it does not look threatening; 6-12 s before its CPA it swerves
-  toward the ego (event ``time_s``), keeping its speed. Archetype adversarial.
+  its designed DCPA is 80-150 m (scaled), so it does not look threatening. It is ``aggressive`` with
+  aggressiveness 1 (it gives way to nothing: it holds its course and speed) until, 8-14 s before its CPA (event
+  ``time_s``), it turns onto the collision course of that moment at 1.25 times its route speed (capped at its top
+  speed; :data:`SWERVE_LEAD_S`, :data:`SWERVE_SPEED_FACTOR`) and holds that heading until
+  the closest approach has passed (at most ``BehaviorConfig.swerve_hold_s``), then resumes its route
+  (:mod:`usv_mj.traffic.hostile`).
+* **pursuer** (the ``edge_cases_pursuit`` stress test): the same fast near-miss vessel, but a ``pursuer`` that
+  homes on the ego at its top speed from t = 0 for the whole episode (no event).
 * **ghost_vessel**: a crossing vessel (8-15 kn) on a collision course, hidden behind an extra circle obstacle.
   At ``t_h`` = CPA − U(10, 16) s the occluder's centre is put on the ego-vessel sight line at 55-75 % of the way
   to the vessel, with the largest radius (<= 50 m, >= 10 m, scaled) that keeps it clear of the reference path by
@@ -25,9 +31,8 @@ import math
 
 import numpy as np
 
-from usv_mj.frames import wrap_360
+from usv_mj.geometry import point_segment_distance, wrap_360
 from usv_mj.planning import OccupancyGrid
-from usv_mj.planning.grid import point_segment_distance
 from usv_mj.scenarios.distributions import KNOT, traffic_class
 from usv_mj.scenarios.events import CurrentSurge, Event, GhostVessel, SensorDropout, SuddenSwerve
 from usv_mj.scenarios.placement import MAX_ATTEMPTS, Clearance, Fleet, PathGeometry, Placement, place_vessel
@@ -82,7 +87,15 @@ class Draft:
                             min_start_distance=self.min_start_distance, step=self.step, miss_distance=miss_distance)
 
 
-def sudden_swerve(draft: Draft) -> bool:
+#: Range of the time (s) before the designed CPA at which the sudden-swerve vessel swerves: late enough to be "the
+#: last moment", early enough that its 80-150 m miss distance can still be closed at its speed.
+SWERVE_LEAD_S = (8.0, 14.0)
+#: Speed after the swerve over the route speed (it opens the throttle as it turns; capped at its top speed).
+SWERVE_SPEED_FACTOR = 1.25
+
+
+def _near_miss(draft: Draft) -> tuple[Placement, float] | None:
+    """A fast (16-20 kn, scaled) head-on or crossing vessel on a track that misses the ego by 80-150 m (scaled)."""
     rng = draft.rng
     for _ in range(MAX_ATTEMPTS):
         speed = rng.uniform(16.0, 20.0) * KNOT * draft.speed_scale
@@ -90,12 +103,27 @@ def sudden_swerve(draft: Draft) -> bool:
         lead = rng.uniform(max(30.0, draft.lead_time_s[0]), 55.0)
         placement = draft.try_place(encounter, speed, lead, rng.uniform(80.0, 150.0) * draft.scale)
         if placement is not None:
-            break
-    else:
+            return placement, speed
+    return None
+
+
+def sudden_swerve(draft: Draft) -> bool:
+    found = _near_miss(draft)
+    if found is None:
         return False
-    vessel = draft.add_vessel(placement, "adversarial", rng.beta(2.0, 5.0))
-    draft.events.append(SuddenSwerve(vessel=vessel, time_s=placement.intercept_time_s - rng.uniform(6.0, 12.0),
-                                     speed=speed))
+    placement, speed = found
+    vessel = draft.add_vessel(placement, "aggressive", 1.0)  # never gives way: holds its track until the swerve
+    lead = draft.rng.uniform(*SWERVE_LEAD_S)
+    draft.events.append(SuddenSwerve(vessel=vessel, time_s=placement.intercept_time_s - lead,
+                                     speed=SWERVE_SPEED_FACTOR * speed))
+    return True
+
+
+def pursuer(draft: Draft) -> bool:
+    found = _near_miss(draft)
+    if found is None:
+        return False
+    draft.add_vessel(found[0], "pursuer", 1.0)
     return True
 
 
@@ -174,5 +202,5 @@ def sensor_dropout(draft: Draft) -> bool:
 
 
 #: Constructions placed before the regular traffic (they create ``traffic[0]``) and after it.
-BEFORE_TRAFFIC = {"sudden_swerve": sudden_swerve, "ghost_vessel": ghost_vessel}
+BEFORE_TRAFFIC = {"sudden_swerve": sudden_swerve, "pursuer": pursuer, "ghost_vessel": ghost_vessel}
 AFTER_TRAFFIC = {"current_surge": current_surge, "sensor_dropout": sensor_dropout}

@@ -22,14 +22,14 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+from usv_mj.validation import check_range
+
 DROPOUT_SCOPES = ("all", "ego", "traffic")
 
 
 def _number(owner: str, name: str, value: Any, low: float, high: float, unit: str) -> float:
     """``value`` as a float in ``[low, high]``, or a ValueError naming ``owner.name`` and the range."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (low <= value <= high):
-        raise ValueError(f"{owner}.{name} must be a finite number in [{low:g}, {high:g}] {unit}, got {value!r}")
-    return float(value)
+    return float(check_range(owner, name, value, low, high, unit=unit))
 
 
 def _index(owner: str, name: str, value: Any) -> int:

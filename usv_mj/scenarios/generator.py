@@ -15,7 +15,9 @@ scenario of a dataset can be rebuilt from its three numbers. One call:
    and placement of each vessel by intercept and back-propagation (:mod:`usv_mj.scenarios.placement`), the
    traffic class following from the speed (:func:`~usv_mj.scenarios.distributions.traffic_class`);
 4. step 4: the kinematic sanity check; a failure discards the map and traffic and retries (the tier and
-   environment are kept).
+   environment are kept);
+5. every traffic vessel's route on the chart, on the grid inflated for its own hull
+   (:func:`~usv_mj.scenarios.routes.plan_route`).
 
 Rejections are counted by reason in :class:`GenerationStats` (``generate_with_stats``).
 """
@@ -47,12 +49,20 @@ from usv_mj.scenarios.distributions import (
     sample_traffic_count,
 )
 from usv_mj.scenarios.edge_cases import AFTER_TRAFFIC, BEFORE_TRAFFIC, Draft
-from usv_mj.scenarios.placement import MAX_ATTEMPTS, OVERTAKING_SPEED_FRACTION, Fleet, PathGeometry, sanity_check
+from usv_mj.scenarios.placement import (
+    MAX_ATTEMPTS,
+    OVERTAKING_SPEED_FRACTION,
+    Fleet,
+    PathGeometry,
+    sanity_check,
+)
+from usv_mj.scenarios.routes import plan_route, route_grid
 from usv_mj.scenarios.raster import build_grid
 from usv_mj.scenarios.spec import EgoSpec, MapSpec, ScenarioSpec, TrafficSpec
 from usv_mj.scenarios.validation import vessel_dimensions
 from usv_mj.sim.sensors import SensorConfig
 from usv_mj.sim.weather import WeatherConfig
+from usv_mj.traffic.guard import route_margin
 
 #: Why a map attempt was discarded.
 REJECTION_REASONS = ("channel", "planning", "traffic", "edge_case", "sanity")
@@ -179,7 +189,7 @@ def _place_traffic(rng: np.random.Generator, draft: Draft, config: DistributionC
     n = int(sample_traffic_count(rng, tc.traffic_lambda, *tc.traffic_count))
     encounters = sample_encounter_types(rng, n, tc.encounter_weights)
     aggressiveness = sample_aggressiveness(rng, n, *tc.aggressiveness_beta)
-    behaviours = assign_archetypes(aggressiveness, tc.archetype_thresholds, tc.forced_archetype)
+    behaviours = assign_archetypes(aggressiveness, tc.archetype_thresholds, tc.forced_archetype, tc.hostile_archetype)
     placed = 0
     lead_lo, lead_hi = tc.lead_time_s
     for k in range(n):
@@ -244,18 +254,29 @@ def _attempt(rng, config: DistributionConfig, tc: TierConfig, edge: str | None, 
     if not sanity_check(np.array(fleet.positions), np.array(fleet.velocities), lengths, draft.grid):
         return "sanity"
     stats.vessels_requested, stats.vessels_placed = n, placed
+    t0 = time.perf_counter()
+    routes = [_route(draft.grid, v) for v in draft.vessels]
+    stats.plan_time_s += time.perf_counter() - t0
     traffic = tuple(
         TrafficSpec(vessel=v.vessel, position=tuple(v.placement.position), heading=v.placement.heading,
                     speed=v.placement.speed, behaviour=v.behaviour, aggressiveness=v.aggressiveness,
                     encounter=v.placement.encounter, intercept=tuple(v.placement.intercept),
                     intercept_time_s=v.placement.intercept_time_s, onset_time_s=v.placement.onset_time_s,
-                    miss_distance=v.placement.miss_distance)
-        for v in draft.vessels)
+                    miss_distance=v.placement.miss_distance, route=tuple(map(tuple, route)))
+        for v, route in zip(draft.vessels, routes))
     static_map = MapSpec(size=(size, size), circles=tuple(draft.circles), polygons=tuple(raw.polygons),
                          coastlines=tuple(raw.coastlines), channel_width=raw.channel_width)
     ego = EgoSpec(vessel=config.ego_vessel, start=tuple(raw.start), heading=float(path.headings[0]), speed=ego_speed,
                   goal=tuple(raw.goal))
     return static_map, ego, tuple(map(tuple, waypoints)), traffic, tuple(draft.events), planner
+
+
+def _route(grid: OccupancyGrid, vessel) -> np.ndarray:
+    """The route of a placed vessel on its own route grid (:func:`~usv_mj.scenarios.routes.plan_route`)."""
+    p = vessel.placement
+    own = route_grid(grid, route_margin(vessel_dimensions(vessel.vessel)[0], grid.resolution))
+    cpa_point = p.position + p.speed * p.intercept_time_s * np.array([math.cos(p.heading), math.sin(p.heading)])
+    return plan_route(own, p.position, p.heading, cpa_point)
 
 
 def describe(spec: ScenarioSpec) -> str:

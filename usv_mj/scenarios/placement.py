@@ -17,11 +17,12 @@ reaches arc length ``s`` at ``T = s / v_e``. For one traffic vessel of speed ``v
    ``(Q - I) - tau v_rel``, whence exactly **TCPA = tau < 60 s and DCPA = m** at onset (checked in the tests with
    :func:`usv_mj.colregs.cpa`).
 3. Keep candidates whose start is inside the map (by a vessel length), >= ``min_start_distance`` (Table 4:
-   150 m) from the ego start, in a free cell of the planning grid and at least a vessel length from every
-   obstacle (:class:`Clearance`), clear of every vessel already
-   placed for the 1 s of the sanity check, and whose straight track ``S → Q`` has grid line of sight (it does not
-   run through land); take the first such candidate in a random order (a uniform pick among them). The costly
-   tests run on chunks of 16 candidates of that order, so an open-water map rarely needs more than one chunk;
+   150 m) from the ego start, in a free cell of the vessel's own route grid
+   (:func:`~usv_mj.scenarios.routes.route_grid`) and at least a vessel length from every obstacle
+   (:class:`Clearance`), clear of every vessel already placed for the 1 s of the sanity check, and whose straight
+   track ``S → Q`` has line of sight on the route grid (it keeps the vessel's route margin from land); take the
+   first such candidate in a random order (a uniform pick among them). The costly tests run on chunks of 16
+   candidates of that order, so an open-water map rarely needs more than one chunk;
    after 8 failed sight-line tests the try gives up.
 
 The generator (:func:`usv_mj.scenarios.generator.generate`) keeps each vessel's encounter type and makes up to
@@ -30,6 +31,8 @@ its low end (a shorter lead needs a shorter back-propagation, which fits a small
 speed; a vessel that still does not fit is dropped. In open water nearly every vessel fits; in a port channel a
 crossing vessel rarely does (its start would be on land), so dropped crossings tilt the realised ratio there
 (``bench/scenarios.py`` reports it per distribution).
+
+Every placed vessel then gets a route on the chart (:mod:`usv_mj.scenarios.routes`).
 
 **Sanity check** (Algorithm 5 step 4). Kinematic, not a MuJoCo rollout: every vessel (ego included) moves at
 constant velocity for 10 control steps of 0.1 s; the scenario is rejected if any pair comes closer than the sum
@@ -44,9 +47,10 @@ import math
 
 import numpy as np
 
-from usv_mj.frames import wrap_pi
+from usv_mj.geometry import point_segment_distance, wrap_pi
 from usv_mj.planning import OccupancyGrid
-from usv_mj.planning.grid import point_segment_distance
+from usv_mj.scenarios.routes import route_grid
+from usv_mj.traffic.guard import route_margin
 
 MAX_ATTEMPTS = 8
 #: Candidates per batch of the costly tests, and sight-line tests per try.
@@ -218,7 +222,9 @@ def place_vessel(
               & (start[:, 1] <= w - length))
     far = np.linalg.norm(start - path.waypoints[0], axis=1) >= min_start_distance
     keep = inside & far
-    keep[keep] = clearance.free(start[keep])
+    own = route_grid(grid, route_margin(length, grid.resolution))
+    cells = own.cell_of(start[keep])
+    keep[keep] = ~own.blocked[cells[:, 0], cells[:, 1]]
     order = rng.permutation(np.flatnonzero(keep))
     sight_checks = 0
     for chunk in np.array_split(order, max(1, -(-order.size // CHUNK))):
@@ -227,7 +233,7 @@ def place_vessel(
         ok = clearance(start[chunk]) >= length
         ok &= fleet.clear_of(start[chunk], speed * u_t[chunk], 0.5 * length)
         for i in chunk[ok]:
-            if grid.line_of_sight(start[i], q[i]):
+            if own.line_of_sight(start[i], q[i]):
                 return Placement(encounter, float(speed), start[i], float(wrap_pi(course[i])), intercept[i],
                                  float(t_cpa[i]), float(t_cpa[i] - lead_time), float(miss_distance))
             sight_checks += 1
@@ -256,3 +262,4 @@ def sanity_check(positions: np.ndarray, velocities: np.ndarray, lengths: np.ndar
     limit = half[:, None] + half[None, :]
     np.fill_diagonal(limit, -1.0)
     return not (gap < limit[None]).any()
+

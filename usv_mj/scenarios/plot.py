@@ -11,7 +11,7 @@ from usv_mj.scenarios.spec import BEHAVIOURS, ScenarioSpec
 
 #: Colour of each behaviour archetype.
 ARCHETYPE_COLOURS = {"compliant": "tab:green", "aggressive": "tab:orange", "erratic": "tab:purple",
-                     "adversarial": "tab:red"}
+                     "adversarial": "tab:red", "pursuer": "black"}
 ENCOUNTER_LABELS = {"head_on": "HO", "crossing": "CR", "overtaking": "OT"}
 #: Velocity arrows show this many seconds of travel.
 ARROW_SECONDS = 30.0

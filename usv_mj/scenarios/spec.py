@@ -33,12 +33,13 @@ from usv_mj.scenarios.validation import vessel_dimensions
 from usv_mj.sim.sensors import SensorConfig
 from usv_mj.vessels import VESSEL_NAMES
 from usv_mj.sim.weather import WeatherConfig
+from usv_mj.validation import check_choice
 
 #: Value of the ``"format"`` key of a scenario file, and its version.
 FORMAT = "usv-mj.scenario"
 FORMAT_VERSION = 1
-#: Traffic behaviour archetypes (DESIGN.md, "Maritime world").
-BEHAVIOURS = ("compliant", "aggressive", "erratic", "adversarial")
+#: Traffic behaviour archetypes (docs/tasks.md, "Traffic").
+BEHAVIOURS = ("compliant", "aggressive", "erratic", "adversarial", "pursuer")
 #: Encounter types a traffic vessel is placed for (Table 4, ratio 4:4:2).
 ENCOUNTER_TYPES = ("head_on", "crossing", "overtaking")
 #: Difficulty tiers of §5.1.
@@ -113,7 +114,7 @@ class EgoSpec:
     """Goal ``[north, east]`` in m."""
 
     def __post_init__(self) -> None:
-        check.choice("EgoSpec", "vessel", self.vessel, VESSEL_NAMES)
+        check_choice("EgoSpec", "vessel", self.vessel, VESSEL_NAMES)
         _set(self, "start", check.point("EgoSpec", "start", self.start))
         _set(self, "goal", check.point("EgoSpec", "goal", self.goal))
         _set(self, "heading", check.heading("EgoSpec", self.heading))
@@ -156,19 +157,29 @@ class TrafficSpec:
     """Encounter onset, s in [0, intercept_time_s]."""
     miss_distance: float = 0.0
     """Designed DCPA, m >= 0 (0: collision course)."""
+    route: tuple[tuple[float, float], ...] = ()
+    """Planned route: ``[north, east]`` waypoints in m, >= 2, the first at ``position``, planned on the chart
+    (:func:`usv_mj.scenarios.routes.plan_route`). The vessel follows it (:mod:`usv_mj.traffic.route`) and stops
+    at the last waypoint; a route that leaves the chart ends one map size beyond its edge. Empty (a hand-made
+    vessel, or a file without routes): the vessel holds its course and speed."""
 
     def __post_init__(self) -> None:
-        check.choice("TrafficSpec", "vessel", self.vessel, VESSEL_NAMES)
+        check_choice("TrafficSpec", "vessel", self.vessel, VESSEL_NAMES)
         _set(self, "position", check.point("TrafficSpec", "position", self.position))
         _set(self, "heading", check.heading("TrafficSpec", self.heading))
         top = SPEED_HEADROOM * vessel_dimensions(self.vessel)[2]
         _set(self, "speed", check.number("TrafficSpec", "speed", self.speed, 0.0, top,
                                     f"m/s (1.5 × {self.vessel} max speed)"))
-        check.choice("TrafficSpec", "behaviour", self.behaviour, BEHAVIOURS)
+        check_choice("TrafficSpec", "behaviour", self.behaviour, BEHAVIOURS)
         _set(self, "aggressiveness", check.number("TrafficSpec", "aggressiveness", self.aggressiveness, 0.0, 1.0))
-        check.choice("TrafficSpec", "encounter", self.encounter, ENCOUNTER_TYPES)
+        check_choice("TrafficSpec", "encounter", self.encounter, ENCOUNTER_TYPES)
         miss = check.number("TrafficSpec", "miss_distance", self.miss_distance, 0.0, MAX_MAP_SIZE, "m")
         _set(self, "miss_distance", miss)
+        route = tuple(check.point("TrafficSpec", f"route[{i}]", p) for i, p in enumerate(self.route))
+        if route and (len(route) < 2 or math.dist(route[0], self.position) > 1e-6):
+            raise ValueError(f"TrafficSpec.route needs >= 2 waypoints, the first at position {self.position} m; got "
+                             f"{len(route)} starting at {route[0]}")
+        _set(self, "route", route)
         given = [x is not None for x in (self.intercept, self.intercept_time_s, self.onset_time_s)]
         if any(given) and not all(given):
             raise ValueError("TrafficSpec.intercept, intercept_time_s and onset_time_s must be given together or "

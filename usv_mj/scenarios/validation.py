@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from usv_mj.validation import check_range
 from usv_mj.vessels import get_vessel
 
 
@@ -20,20 +21,13 @@ def vessel_dimensions(name: str) -> tuple[float, float, float]:
 
 
 def number(owner: str, name: str, value: Any, low: float = -math.inf, high: float = math.inf, unit: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number) or not (
-        math.isfinite(value) and low <= value <= high
-    ):
-        allowed = "a finite number" + ("" if low == -math.inf and high == math.inf else f" in [{low:g}, {high:g}]")
-        raise ValueError(f"{owner}.{name} must be {allowed}{' ' + unit if unit else ''}, got {value!r}")
-    return float(value)
+    """``value`` as a float in ``[low, high]`` (:func:`usv_mj.validation.check_range`)."""
+    return float(check_range(owner, name, value, low, high, unit=unit))
 
 
 def integer(owner: str, name: str, value: Any, low: int, high: int | None = None) -> int:
-    ok = isinstance(value, int | np.integer) and not isinstance(value, bool)
-    if not ok or value < low or (high is not None and value > high):
-        allowed = f">= {low}" if high is None else f"in {low}..{high}"
-        raise ValueError(f"{owner}.{name} must be an integer {allowed}, got {value!r}")
-    return int(value)
+    """``value`` as an int in ``[low, high]`` (``high=None``: unbounded; :func:`usv_mj.validation.check_range`)."""
+    return int(check_range(owner, name, value, low, math.inf if high is None else high, integer=True))
 
 
 def point(owner: str, name: str, value: Any) -> tuple[float, float]:
@@ -41,12 +35,6 @@ def point(owner: str, name: str, value: Any) -> tuple[float, float]:
     if arr.shape != (2,) or not np.isfinite(arr).all():
         raise ValueError(f"{owner}.{name} must be a finite [north, east] pair in m, got {value!r}")
     return float(arr[0]), float(arr[1])
-
-
-def choice(owner: str, name: str, value: Any, allowed: Sequence[str]) -> str:
-    if value not in allowed:
-        raise ValueError(f"{owner}.{name} must be one of {', '.join(allowed)}, got {value!r}")
-    return value
 
 
 def heading(owner: str, value: Any) -> float:

@@ -8,12 +8,13 @@ from usv_mj.shield.barriers import (
     points_in_polygon,
     relative_state,
 )
-from usv_mj.shield.batched import BatchedShield, BatchIntervention
-from usv_mj.shield.config import VesselShieldConfig, VesselShieldInfo
+from usv_mj.shield.batched import BatchedShield
 from usv_mj.shield.qp import CBFShield
-from usv_mj.shield.settings import STATUSES, Intervention, ShieldConfig
+from usv_mj.shield.qp_config import ShieldConfig
+from usv_mj.shield.records import STATUSES, BatchIntervention, Intervention
 from usv_mj.shield.vessel import VesselShield
+from usv_mj.shield.vessel_config import VesselShieldConfig
 
 __all__ = ["STATUSES", "BatchIntervention", "BatchedShield", "CBFShield", "Intervention", "ShieldConfig",
-           "VesselShield", "VesselShieldConfig", "VesselShieldInfo", "barrier_value", "hocbf_constraints",
+           "VesselShield", "VesselShieldConfig", "barrier_value", "hocbf_constraints",
            "nearest_point_on_polygon", "points_in_polygon", "relative_state"]

@@ -51,6 +51,7 @@ import dataclasses
 
 import numpy as np
 
+from usv_mj.geometry import ground_velocity
 from usv_mj.sim.hydrodynamics import HullArrays, acceleration_components
 
 STATE_NAMES = ("north", "east", "psi", "u", "v", "r")
@@ -160,8 +161,7 @@ def control_affine(eta: np.ndarray, nu: np.ndarray, hull: HullArrays, current: n
     """
     eta, nu = np.asarray(eta, dtype=float), np.asarray(nu, dtype=float)
     d0, d1 = body_acceleration_affine(eta, nu, hull, current, reference_action)
-    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
-    eta_dot = np.stack([c * nu[..., 0] - s * nu[..., 1], s * nu[..., 0] + c * nu[..., 1], nu[..., 2]], axis=-1)
+    eta_dot = np.concatenate([ground_velocity(eta, nu), nu[..., 2:3]], axis=-1)
     g = np.concatenate([np.zeros(d1.shape[:-2] + (3, 2)), d1], axis=-2)
     return np.concatenate([eta_dot, d0], axis=-1), g
 
@@ -172,11 +172,11 @@ def _bow_and_starboard(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def position_velocity(eta: np.ndarray, nu: np.ndarray, lookahead: float = 0.0) -> np.ndarray:
-    """Velocity over ground NED (m/s), ``(..., 2)``, of the body origin or of the point ``lookahead`` m ahead."""
+    """Velocity over ground NED (m/s), ``(..., 2)``, of the body origin (R(psi) [u, v],
+    :func:`usv_mj.geometry.ground_velocity`) or of the point ``lookahead`` m ahead (plus r x lookahead abeam)."""
     eta, nu = np.asarray(eta, dtype=float), np.asarray(nu, dtype=float)
-    bow, stbd = _bow_and_starboard(eta[..., 2])
-    vel = bow * nu[..., 0:1] + stbd * nu[..., 1:2]
-    return vel + lookahead * nu[..., 2:3] * stbd if lookahead else vel
+    vel = ground_velocity(eta, nu)
+    return vel + lookahead * nu[..., 2:3] * _bow_and_starboard(eta[..., 2])[1] if lookahead else vel
 
 
 def lookahead_point(eta: np.ndarray, lookahead: float = 0.0) -> np.ndarray:

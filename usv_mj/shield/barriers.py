@@ -46,6 +46,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usv_mj.geometry import polygon_signed_distances
+
 _EPS = 1e-9
 
 
@@ -145,25 +147,19 @@ def nearest_point_on_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndar
     if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 2 or pts.shape[-1] != 2:
         raise ValueError(f"nearest_point_on_polygon: expected points (..., 2) and polygon (V>=2, 2), got "
                          f"{pts.shape} and {poly.shape}")
-    start = poly
-    edge = np.roll(poly, -1, axis=0) - poly  # (V, 2)
-    length2 = np.einsum("vi,vi->v", edge, edge)
-    rel = pts[..., None, :] - start  # (..., V, 2)
-    t = np.einsum("...vi,vi->...v", rel, edge) / np.maximum(length2, _EPS)
-    t = np.clip(t, 0.0, 1.0)
-    cand = start + t[..., None] * edge  # (..., V, 2)
-    d2 = np.einsum("...vi,...vi->...v", pts[..., None, :] - cand, pts[..., None, :] - cand)
-    best = np.argmin(d2, axis=-1)
-    return np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
+    _, nearest = _signed_distances(pts, poly)
+    return nearest
 
 
 def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Even-odd (ray casting) inside test, ``(...)`` booleans; points on the boundary may go either way."""
-    pts = np.asarray(points, dtype=float)
-    poly = np.asarray(polygon, dtype=float)
-    a, b = poly, np.roll(poly, -1, axis=0)
-    x, y = pts[..., None, 0], pts[..., None, 1]
-    straddle = (a[:, 1] > y) != (b[:, 1] > y)
-    dy = np.where(b[:, 1] == a[:, 1], _EPS, b[:, 1] - a[:, 1])
-    x_cross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / dy
-    return (np.count_nonzero(straddle & (x < x_cross), axis=-1) % 2) == 1
+    signed, _ = _signed_distances(np.asarray(points, dtype=float), np.asarray(polygon, dtype=float))
+    return np.signbit(signed)
+
+
+def _signed_distances(points: np.ndarray, polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`usv_mj.geometry.polygon_signed_distances` of points ``(..., 2)`` to one polygon ``(V, 2)``: the
+    signed distances ``(...)`` (negative inside) and nearest boundary points ``(..., 2)``."""
+    signed, nearest = polygon_signed_distances(points.reshape(1, -1, 2), polygon[None, None],
+                                               np.full((1, 1), len(polygon)))
+    return signed[0, :, 0].reshape(points.shape[:-1]), nearest[0, :, 0].reshape(points.shape)

@@ -3,30 +3,12 @@
 from __future__ import annotations
 
 import collections
-import dataclasses
 import time
 
 import numpy as np
 
 from usv_mj.shield.qp import CBFShield, ShieldConfig
-
-
-@dataclasses.dataclass(frozen=True)
-class BatchIntervention:
-    """Per-env summary of one :meth:`BatchedShield.filter` call (arrays over ``B``)."""
-
-    status: np.ndarray
-    """``(B,)`` strings from :data:`STATUSES`."""
-    modified: np.ndarray
-    relaxed: np.ndarray
-    emergency: np.ndarray
-    nan_proposal: np.ndarray
-    delta_norm: np.ndarray
-    """``(B,)`` ``||u - u_rl||`` (u_rl after NaN replacement)."""
-    solve_time_us: float
-    """Wall time of the whole batched call (µs)."""
-    n_solved: int
-    """Envs that went through the per-env solve path (the others were decided vectorised)."""
+from usv_mj.shield.records import BatchIntervention
 
 
 class BatchedShield:

@@ -6,14 +6,27 @@ is kept as a static point. Only obstacles whose surface clearance is within ``pe
 barrier, and of those the ``max_constraints`` with the smallest barrier value (the nearest for the HOCBF, the
 nearest *predicted* conflicts for the predictive barrier): a vessel that is close but opening does not crowd out
 one that will be closer within the horizon.
+
+The chart's edges (``bounds``: the map rectangle ``[0, H] x [0, W]``, north by east) enter as four half-planes
+with inward unit normals ``m`` and signed distance ``m . x + c`` from the edge; the keep-in radius is
+``d_safe_boundary`` plus the own radius. A half-plane's distance is linear in position, so its predicted barrier
+is the sampled minimum of ``m . P(tau) + c`` with the constant gradient direction ``n = m``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from usv_mj.geometry import masked_polygons, polygon_signed_distances
 from usv_mj.shield.affine import lookahead_point, position_velocity
-from usv_mj.shield.config import KIND_CIRCLE, KIND_NONE, KIND_POLYGON, KIND_VESSEL, VesselShieldConfig
+from usv_mj.shield.vessel_config import (
+    KIND_BOUNDARY,
+    KIND_CIRCLE,
+    KIND_NONE,
+    KIND_POLYGON,
+    KIND_VESSEL,
+    VesselShieldConfig,
+)
 from usv_mj.shield.predictive import BrakePath, FleePath, HoldPath, point_clearance, polygon_clearance, sample_times
 
 
@@ -22,25 +35,16 @@ def _mask(mask: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def polygon_points(point: np.ndarray, verts: np.ndarray, vmask: np.ndarray):
-    """Nearest boundary points ``(B, P, 2)``, inside flags and usable flags of padded polygons ``(B, P, Nv, 2)``."""
-    nv = verts.shape[-2]
-    finite = np.isfinite(np.where(vmask[..., None], verts, 0.0)).all((-1, -2))
-    usable = vmask[..., 0] & (vmask.sum(-1) >= 2) & finite
-    last = np.maximum.accumulate(np.where(vmask, np.arange(nv), 0), axis=-1)  # pad with the last valid vertex
-    v = np.take_along_axis(np.where(usable[..., None, None], verts, 0.0), last[..., None], axis=-2)
-    edge = np.roll(v, -1, axis=-2) - v
-    rel = point[:, None, None, :] - v
-    length2 = np.maximum(np.einsum("bpvi,bpvi->bpv", edge, edge), 1e-12)
-    t = np.clip(np.einsum("bpvi,bpvi->bpv", rel, edge) / length2, 0.0, 1.0)
-    cand = v + t[..., None] * edge
-    d2 = np.einsum("bpvi,bpvi->bpv", point[:, None, None, :] - cand, point[:, None, None, :] - cand)
-    nearest = np.take_along_axis(cand, np.argmin(d2, -1)[..., None, None], axis=-2)[..., 0, :]
-    a, b = v, np.roll(v, -1, axis=-2)
-    x, y = point[:, None, None, 0], point[:, None, None, 1]
-    straddle = (a[..., 1] > y) != (b[..., 1] > y)
-    dy = np.where(b[..., 1] == a[..., 1], 1e-12, b[..., 1] - a[..., 1])
-    crossing = straddle & (x < a[..., 0] + (y - a[..., 1]) * (b[..., 0] - a[..., 0]) / dy)
-    return nearest, (crossing.sum(-1) % 2) == 1, usable
+    """Nearest boundary points ``(B, P, 2)`` (m), inside flags and usable flags ``(B, P)`` of the points ``(B, 2)``
+    against padded polygons ``(B, P, Nv, 2)`` with vertex masks ``(B, P, Nv)``.
+
+    Usable polygons and their masked vertices as :func:`usv_mj.geometry.masked_polygons` (an unusable one is the
+    point (0, 0)); the distances are :func:`usv_mj.geometry.polygon_signed_distances` (inside: an odd number of ray
+    crossings, the sign bit of the distance).
+    """
+    ring, usable = masked_polygons(verts, vmask)
+    signed, nearest = polygon_signed_distances(point[:, None], ring, np.full(usable.shape, verts.shape[-2]))
+    return nearest[:, 0], np.signbit(signed[:, 0]), usable
 
 
 def _inputs(B, circles, circle_mask, polygons, polygon_mask, vertex_mask, vessel_pos, vessel_vel, vessel_mask,
@@ -74,6 +78,19 @@ def _inputs(B, circles, circle_mask, polygons, polygon_mask, vertex_mask, vessel
     return out_c, out_p, out_v, invalid
 
 
+def _edges(bounds, B: int) -> tuple[np.ndarray, np.ndarray]:
+    """Inward normals ``m (B, 4, 2)`` and offsets ``c (B, 4)`` of the chart's edges: ``m . x + c`` is the signed
+    distance (m, positive on the chart) of a point ``x`` to the south, north, west and east edge of the map
+    rectangle ``[0, H] x [0, W]`` (``bounds (B, 2) = [H, W]``, m)."""
+    size = np.asarray(bounds, dtype=float).reshape(B, 2)
+    if not (np.isfinite(size).all() and (size > 0.0).all()):
+        raise ValueError(f"VesselShield: bounds must be positive finite map extents [north, east] in m, got "
+                         f"range [{size.min():g}, {size.max():g}]")
+    m = np.broadcast_to(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), (B, 4, 2))
+    c = np.stack([np.zeros(B), size[:, 0], np.zeros(B), size[:, 1]], axis=-1)
+    return m, c
+
+
 def _select(parts: list, B: int, cfg: VesselShieldConfig, invalid: np.ndarray, extra: dict) -> dict:
     """Concatenate candidate parts (dicts of ``(B, k, ...)`` arrays) and keep the ``max_constraints`` smallest ``h``.
 
@@ -102,9 +119,10 @@ def _select(parts: list, B: int, cfg: VesselShieldConfig, invalid: np.ndarray, e
     return out
 
 
-def hocbf_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *obstacles) -> dict:
+def hocbf_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *obstacles, bounds=None) -> dict:
     """Candidates of the position HOCBF: relative position ``p`` and velocity ``p_dot`` of the controlled point
-    (the body origin, or ``lookahead`` m ahead) to each obstacle point, keep-out radius ``d``, ``flat`` edges."""
+    (the body origin, or ``lookahead`` m ahead) to each obstacle point, keep-out radius ``d``, ``flat`` edges; the
+    chart's edges (``bounds``) as straight edges through the nearest point on each."""
     B, la = eta.shape[0], cfg.lookahead
     point, vel = lookahead_point(eta, la), position_velocity(eta, nu, la)
     (circ, poly, ves, invalid) = _inputs(B, *obstacles)
@@ -140,6 +158,14 @@ def hocbf_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *obstacl
         dist = np.linalg.norm(eta[:, None, :2] - pos, axis=-1)
         add(pos, ov, cfg.d_safe_vessel + rv + own_r[:, None] + la, dist - rv - own_r[:, None], ok,
             np.zeros(ok.shape, bool), KIND_VESSEL)
+    if bounds is not None:
+        m, c = _edges(bounds, B)
+        gap = np.einsum("bki,bi->bk", m, point) + c
+        d = np.full(gap.shape, cfg.d_safe_boundary) + own_r[:, None] + la
+        # Off the chart: a virtual point d/2 beyond the ego, as for a polygon's inside, so p points back on.
+        obs = point[:, None] - np.where(gap[..., None] < 0.0, 0.5 * d[..., None], gap[..., None]) * m
+        add(obs, np.zeros_like(obs), d, np.einsum("bki,bi->bk", m, eta[:, :2]) + c - own_r[:, None],
+            np.ones(gap.shape, bool), np.ones(gap.shape, bool), KIND_BOUNDARY)
     if parts:
         for q in parts:  # the HOCBF keeps the nearest obstacles (its h is m^2, the nearest are the smallest)
             q["h"] = np.where(q["valid"], q["clearance"], np.inf)
@@ -151,13 +177,14 @@ def hocbf_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *obstacl
 
 
 def predictive_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *obstacles,
-                        surge: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> dict:
+                        surge: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, bounds=None) -> dict:
     """Candidates of the predictive barrier (:mod:`usv_mj.shield.predictive`): ``h`` the predicted clearance margin
     (m) over the horizon of the better backup (``cfg.backups``), ``tau`` its time, ``n`` the unit direction that
     increases it, ``jvn`` and ``q`` its Jacobian terms, ``backup`` which one (index into ``cfg.backups``).
 
     ``surge = (k, a_astern, a_ahead)``: the surge damping rate (1/s) and the full-astern and full-ahead
-    accelerations (m/s^2) of the brake and flee backups, ``(B,)`` each.
+    accelerations (m/s^2) of the brake and flee backups, ``(B,)`` each. ``bounds (B, 2)``: the chart's extent
+    ``[H, W]`` (m), whose edges become keep-in barriers (module docstring).
     """
     B = eta.shape[0]
     p, V, r = eta[:, :2], position_velocity(eta, nu), nu[:, 2]
@@ -252,6 +279,24 @@ def predictive_geometry(cfg: VesselShieldConfig, own_r: np.ndarray, eta, nu, *ob
         parts.append({"valid": valid & reachable, "kind": np.full(shape, KIND_POLYGON, np.int8), "h": h,
                       "clearance": clear, "radius": R, "centre": centre, "obs_vel": np.zeros(shape + (2,)),
                       "n": n, "tau": tau, "jvn": jvn, "q": q, "drift": drift, "backup": backup})
+    if bounds is not None:
+        m, c = _edges(bounds, B)
+        res = []
+        for path in static_paths:
+            gap = np.einsum("bki,bsi->bks", m, path.at(np.broadcast_to(taus, (B,) + taus.shape))) + c[..., None]
+            k = np.argmin(gap, axis=-1)
+            res.append((np.take_along_axis(gap, k[..., None], -1)[..., 0], taus[k]))
+        j = best([x[0] for x in res])
+        dmin, tau = np.choose(j, [x[0] for x in res]), np.choose(j, [x[1] for x in res])
+        jac = [path.jacobian_terms(tau, m) for path in static_paths]
+        centre = _choose3(j, [path.at(tau) for path in static_paths]) - dmin[..., None] * m  # point on the edge
+        R = np.full(dmin.shape, cfg.d_safe_boundary) + own_r[:, None]
+        parts.append({"valid": np.ones(dmin.shape, bool), "kind": np.full(dmin.shape, KIND_BOUNDARY, np.int8),
+                      "h": dmin - R, "clearance": np.einsum("bki,bi->bk", m, p) + c - own_r[:, None], "radius": R,
+                      "centre": centre, "obs_vel": np.zeros(m.shape), "n": np.array(m), "tau": tau,
+                      "jvn": _choose3(j, [x[0] for x in jac]), "q": np.choose(j, [x[1] for x in jac]),
+                      "drift": np.choose(j, [x[2] for x in jac]),
+                      "backup": np.array([paths.index(path) for path in static_paths], np.int8)[j]})
     return _select(parts, B, cfg, invalid, {"n": np.zeros((B, 1, 2)), "tau": np.ones((B, 1)),
                                             "jvn": np.zeros((B, 1, 2)), "q": np.zeros((B, 1)),
                                             "drift": np.zeros((B, 1)),

@@ -58,6 +58,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from usv_mj.geometry import masked_polygons, polygon_signed_distances
+
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
@@ -300,35 +302,16 @@ def polygon_clearance(path, verts: np.ndarray, vmask: np.ndarray,
     that increases the distance (away from the boundary outside, towards it inside), ``nearest`` the boundary
     point then.
     """
-    nv = verts.shape[-2]
-    finite = np.isfinite(np.where(vmask[..., None], verts, 0.0)).all((-1, -2))
-    usable = vmask[..., 0] & (vmask.sum(-1) >= 2) & finite
-    last = np.maximum.accumulate(np.where(vmask, np.arange(nv), 0), axis=-1)  # pad with the last valid vertex
-    v = np.take_along_axis(np.where(usable[..., None, None], verts, 0.0), last[..., None], axis=-2)  # (B, P, Nv, 2)
-    edge = np.roll(v, -1, axis=-2) - v
+    ring, usable = masked_polygons(verts, vmask)  # (B, P, Nv, 2): an unusable polygon is the point (0, 0)
     own = path.at(np.broadcast_to(taus, (verts.shape[0],) + taus.shape))  # (B, S, 2)
-    pt = own[:, None, :, None, :]  # (B, 1, S, 1, 2)
-    rel = pt - v[:, :, None]  # (B, P, S, Nv, 2)
-    length2 = np.maximum(np.einsum("bpvi,bpvi->bpv", edge, edge), 1e-12)[:, :, None]
-    t = np.clip(np.einsum("bpsvi,bpvi->bpsv", rel, edge) / length2, 0.0, 1.0)
-    off = rel - t[..., None] * edge[:, :, None]  # point - candidate
-    d2 = np.einsum("bpsvi,bpsvi->bpsv", off, off)
-    best = np.argmin(d2, axis=-1)  # (B, P, S)
-    off = np.take_along_axis(off, best[..., None, None], axis=-2)[..., 0, :]  # (B, P, S, 2)
-    dist = np.sqrt(np.take_along_axis(d2, best[..., None], -1)[..., 0])
-    a, b = v[:, :, None], np.roll(v, -1, axis=-2)[:, :, None]  # (B, P, 1, Nv, 2)
-    x, y = pt[..., 0], pt[..., 1]  # (B, 1, S, 1)
-    straddle = (a[..., 1] > y) != (b[..., 1] > y)
-    dy = np.where(b[..., 1] == a[..., 1], 1e-12, b[..., 1] - a[..., 1])
-    inside = ((straddle & (x < a[..., 0] + (y - a[..., 1]) * (b[..., 0] - a[..., 0]) / dy)).sum(-1) % 2) == 1
-    signed = np.where(inside, -dist, dist)  # (B, P, S)
+    signed, boundary = polygon_signed_distances(own, ring, np.full(usable.shape, verts.shape[-2]))
+    signed, boundary = np.moveaxis(signed, 1, 2), np.moveaxis(boundary, 1, 2)  # (B, P, S), (B, P, S, 2)
     k = np.argmin(signed, axis=-1)
-    sel = lambda arr: np.take_along_axis(arr, k[..., None], -1)[..., 0]  # noqa: E731
-    dmin, ins = sel(signed), sel(inside)
-    offk = np.take_along_axis(off, k[..., None, None], -2)[..., 0, :]
+    dmin = np.take_along_axis(signed, k[..., None], -1)[..., 0]
+    nearest = np.take_along_axis(boundary, k[..., None, None], -2)[..., 0, :]
+    offk = np.take_along_axis(own, k.reshape(k.shape[0], -1)[..., None], axis=1).reshape(nearest.shape) - nearest
     norm = np.maximum(np.linalg.norm(offk, axis=-1), 1e-9)
-    n = np.where(ins[..., None], -1.0, 1.0) * offk / norm[..., None]
-    nearest = np.take_along_axis(own, k.reshape(k.shape[0], -1)[..., None], axis=1).reshape(offk.shape) - offk
+    n = np.where(np.signbit(dmin)[..., None], -1.0, 1.0) * offk / norm[..., None]  # inside: toward the boundary
     return dmin, taus[k], n, nearest, usable
 
 

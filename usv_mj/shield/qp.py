@@ -36,8 +36,10 @@ with ``W`` diagonal. Per call, cheapest first (each step is exact, never a heuri
 A non-finite ``u_rl`` is replaced by ``fallback`` (default zeros), clipped to the box, filtered as above and
 counted (``nan_proposal``). The output is never NaN.
 
-ProxSuite 0.8.0 traps met here (besides DESIGN.md's warm-start one):
+ProxSuite 0.8.0 traps met here (docs/architecture.md lists them with the pins):
 
+* A warm start from the previous result can return a wrong answer after a jump in the rows (a new obstacle,
+  a reset): hence the status and KKT check of every answer and the cold re-solve of step 3.
 * ``PROXQP_SOLVED`` with wrong answers (feasible, not optimal: positive duals on slack rows). On a 25-row
   stream, cold solves: ``PrimalDualLDLT`` 473/500 wrong without the duality-gap check and 3/500 with it,
   ``PrimalLDLT`` 18/500 and 2/500; warm ``PrimalDualLDLT`` with the check 7/256 on random QPs.
@@ -45,6 +47,9 @@ ProxSuite 0.8.0 traps met here (besides DESIGN.md's warm-start one):
   ``eps_primal_inf = 1e-4`` (see :attr:`ShieldConfig.eps_primal_inf`).
 * ``initial_guess = WARM_START_WITH_PREVIOUS_RESULT`` set before an object's first ``solve`` segfaults.
 * ``results.x`` is a live view of the solver's buffer: the next solve overwrites what was returned.
+* Answers differ in their last bits from one ``QP`` object to another (they depend on where its buffers sit on the
+  heap), which a closed loop grows into another trajectory: every answer is recomputed on its active set in plain
+  scalar arithmetic (:mod:`usv_mj.shield.active_set`), so a seed gives bit-identical runs.
 * An explicit warm start ``solve(x, y, z)`` once hung for minutes; it is not used.
 
 References: Ames et al. (2019), "Control barrier functions: theory and applications", ECC; Bambade et al.
@@ -60,7 +65,9 @@ import time
 import numpy as np
 import proxsuite
 
-from usv_mj.shield.settings import BACKENDS, STATUSES, Intervention, ShieldConfig
+from usv_mj.shield.active_set import solve_on_active_set
+from usv_mj.shield.qp_config import BACKENDS, ShieldConfig
+from usv_mj.shield.records import STATUSES, Intervention
 
 __all__ = ["STATUSES", "CBFShield", "Intervention", "ShieldConfig"]
 
@@ -191,8 +198,8 @@ class CBFShield:
 
     # ------------------------------------------------------------------ QP plumbing
     def _entry(self, kind: str, n: int, k: int) -> list:
-        """Cached ``[QP, l_rows, initialised, last status]`` per ``(kind, k)`` (ProxSuite dense dims are fixed at
-        construction)."""
+        """Cached ``[QP, l_rows, initialised, last status, (m, dual_tol, feas_tol)]`` per ``(kind, k)`` (ProxSuite
+        dense dims are fixed at construction; the last entry is :func:`solve_on_active_set`'s arguments)."""
         entry = self._qps.get((kind, k))
         if entry is None:
             cfg = self.config
@@ -202,7 +209,7 @@ class CBFShield:
             st.eps_abs, st.eps_rel, st.max_iter, st.default_mu_in = cfg.eps_abs, 0.0, cfg.max_iter, cfg.mu_in
             st.check_duality_gap, st.eps_primal_inf = cfg.check_duality_gap, cfg.eps_primal_inf
             st.eps_duality_gap_abs, st.eps_duality_gap_rel = cfg.eps_abs, 0.0
-            entry = [qp, np.full(k, -_BIG), False, None]
+            entry = [qp, np.full(k, -_BIG), False, None, (self.m, cfg.eps_abs, cfg.feas_tol)]
             self._qps[(kind, k)] = entry
         return entry
 
@@ -210,7 +217,10 @@ class CBFShield:
     def _run(entry: list, H, g, C, u, lo, hi, cold: bool):
         """One ProxSuite solve, warm from the entry's previous result unless ``cold`` or first use.
 
-        Returns ``(x, z)`` arrays, or ``None`` unless the status is ``PROXQP_SOLVED``.
+        Returns ``(x, z)`` arrays, or ``None`` unless the status is ``PROXQP_SOLVED``. ``x`` is recomputed exactly on
+        ProxSuite's active set (:func:`~usv_mj.shield.active_set.solve_on_active_set`): ProxSuite's own ``x``
+        depends in its last bits on where its buffers sit on the heap, and the shield's output must depend on its
+        inputs only. Where the recomputed ``x`` fails its feasibility checks, ProxSuite's ``x`` is kept.
         """
         qp = entry[0]
         if cold or not entry[2]:
@@ -228,7 +238,11 @@ class CBFShield:
         if res.info.status != _SOLVED:
             entry[2] = False  # never warm-start from a failed solve
             return None
-        return np.array(res.x), res.z  # res.x is a view of ProxSuite's buffer: the next solve overwrites it
+        x, z = np.array(res.x), res.z  # views of ProxSuite's buffers: the next solve overwrites them
+        m = entry[4][0]
+        exact = solve_on_active_set(H.diagonal().tolist(), g.tolist(), C[:, :m].tolist(), u.tolist(), lo.tolist(),
+                                    hi.tolist(), x.tolist(), z.tolist(), *entry[4])
+        return (x if exact is None else np.array(exact)), z
 
     def _kkt_ok(self, x: list, z: list, Gw: list, bw: list, u_ref: list) -> bool:
         """Our optimality certificate for ProxSuite's answer to ``min (u-u_ref)^T W (u-u_ref)/2, Gw u <= bw, box``.
@@ -286,7 +300,7 @@ class CBFShield:
                 sol = self._run(self._entry("cold", self.m, k), self._H, g, Gw, bw, self.u_min, self.u_max, True)
                 if sol is None or not self._kkt_ok(sol[0].tolist(), sol[1].tolist(), Gwl, bwl, ul):
                     return None
-            x = sol[0]
+            x = np.minimum(np.maximum(sol[0], self.u_min), self.u_max)  # inside the box by feas_tol: exactly in it
             r = (G @ x - b).tolist()
             if max(r) <= tf:
                 return x, ("solved_cold" if cold_used else "solved_warm"), k, r

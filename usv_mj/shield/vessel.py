@@ -1,8 +1,9 @@
 """The vessel CBF shield (paper §3.6): barrier rows from the hull's control-affine model, filtered by the QP.
 
-For every obstacle (circle, polygon, traffic vessel within ``perception_radius``) one barrier, with keep-out
-radius ``R = D_safe + own radius + obstacle radius`` (``D_safe`` a clearance between surfaces: ``d_safe_vessel``
-to traffic, ``d_safe_static`` to circles and polygons); moving vessels enter with their relative position and
+For every obstacle (circle, polygon, traffic vessel within ``perception_radius``; each edge of the chart when
+``bounds`` are given) one barrier, with keep-out radius ``R = D_safe + own radius + obstacle radius`` (``D_safe``
+a clearance between surfaces: ``d_safe_vessel`` to traffic, ``d_safe_static`` to circles and polygons,
+``d_safe_boundary`` inside the chart's edges); moving vessels enter with their relative position and
 velocity as observed (noise included), their acceleration assumed zero; ``u = [delta, tau]`` is bounded by the
 actuator box ``[-1, 1]^2``. Two barriers (``VesselShieldConfig.barrier``):
 
@@ -68,21 +69,20 @@ from usv_mj.shield.affine import (
 )
 from usv_mj.shield.barriers import hocbf_constraints
 from usv_mj.shield.batched import BatchedShield
-from usv_mj.shield.config import (
+from usv_mj.shield.records import BatchIntervention
+from usv_mj.shield.vessel_config import (
     KIND_CIRCLE,
     KIND_NONE,
     KIND_POLYGON,
     KIND_VESSEL,
     VesselShieldConfig,
-    VesselShieldInfo,
 )
 from usv_mj.shield.geometry import hocbf_geometry, predictive_geometry
 from usv_mj.shield.predictive import predictive_rows
 
 _DIAMOND = np.array([[1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0]])  # rows of |tau +- delta| <= 1 in [delta, tau]
 
-__all__ = ["KIND_CIRCLE", "KIND_NONE", "KIND_POLYGON", "KIND_VESSEL", "VesselShield", "VesselShieldConfig",
-           "VesselShieldInfo"]
+__all__ = ["KIND_CIRCLE", "KIND_NONE", "KIND_POLYGON", "KIND_VESSEL", "VesselShield", "VesselShieldConfig"]
 
 
 class VesselShield:
@@ -121,11 +121,12 @@ class VesselShield:
         self.batched.reset(env_ids)
 
     # ------------------------------------------------------------------ geometry and rows
-    def _geometry(self, eta, nu, *obstacles) -> dict:
+    def _geometry(self, eta, nu, *obstacles, bounds=None) -> dict:
         """Candidate barriers of every env, the ``max_constraints`` smallest barrier values (:mod:`.geometry`)."""
         if self.config.barrier == "hocbf":
-            return hocbf_geometry(self.config, self.own_radius, eta, nu, *obstacles)
-        return predictive_geometry(self.config, self.own_radius, eta, nu, *obstacles, surge=self._surge)
+            return hocbf_geometry(self.config, self.own_radius, eta, nu, *obstacles, bounds=bounds)
+        return predictive_geometry(self.config, self.own_radius, eta, nu, *obstacles, surge=self._surge,
+                                   bounds=bounds)
 
     def _thrust_rows(self, geo: dict, eta, nu, current, ego_ok) -> tuple[np.ndarray, np.ndarray]:
         """Barrier rows in thrust space, ``G_T (B, K, 2) @ [T_port, T_stbd] <= b (B, K)`` (m/s^2 per N, m/s^2)."""
@@ -184,8 +185,8 @@ class VesselShield:
                polygon_mask: np.ndarray | None = None, vertex_mask: np.ndarray | None = None,
                vessel_pos: np.ndarray | None = None, vessel_vel: np.ndarray | None = None,
                vessel_mask: np.ndarray | None = None, vessel_radius: np.ndarray | None = None,
-               vessel_yaw_rate: np.ndarray | None = None,
-               current: np.ndarray | None = None) -> tuple[np.ndarray, VesselShieldInfo]:
+               vessel_yaw_rate: np.ndarray | None = None, bounds: np.ndarray | None = None,
+               current: np.ndarray | None = None) -> tuple[np.ndarray, BatchIntervention]:
         """Filter proposals ``u_rl`` ``(B, 2)`` = ``[delta, tau]``; returns ``(u_safe (B, 2), info)``, never NaN.
 
         Args:
@@ -201,6 +202,9 @@ class VesselShield:
             vessel_radius: Traffic bounding radii (m), ``(B, V)``; default 0 (then ``D_safe`` is to the centre).
             vessel_yaw_rate: Traffic yaw rates (rad/s), ``(B, V)``, as observed; the predictive barrier predicts
                 traffic on its constant-turn arc (``vessel_turn``). Default: straight.
+            bounds: The chart's extent ``[north, east]`` (m), ``(B, 2)``: the map rectangle ``[0, H] x [0, W]``,
+                whose edges the own ship keeps ``d_safe_boundary`` inside (fleeing off the chart is not safe).
+                Default: no boundary.
             current: Observed/estimated water velocity NED at the ego (m/s), ``(B, 2)``; default still water.
         """
         t0 = time.perf_counter_ns()
@@ -218,7 +222,7 @@ class VesselShield:
         eta_s, nu_s = np.where(ego_ok[:, None], eta, 0.0), np.where(ego_ok[:, None], nu, 0.0)
         cur_s = None if current is None else np.where(ego_ok[:, None], current, 0.0)
         geo = self._geometry(eta_s, nu_s, circles, circle_mask, polygons, polygon_mask, vertex_mask, vessel_pos,
-                             vessel_vel, vessel_mask, vessel_radius, vessel_yaw_rate)
+                             vessel_vel, vessel_mask, vessel_radius, vessel_yaw_rate, bounds=bounds)
         finite_u = np.isfinite(u_in).all(1)
         fallback = np.broadcast_to(np.asarray(cfg.fallback_action, dtype=float), (B, 2))
         emergency = np.broadcast_to(np.asarray(cfg.emergency_action, dtype=float), (B, 2))
@@ -277,10 +281,10 @@ class VesselShield:
         for name, flags in (("nan_proposal", ~finite_u), ("model_mismatch", mismatch), ("ego_state_invalid", ~ego_ok)):
             self.counters[name] += int(flags.sum())
         self.counters["relinearizations"] += int(relin.sum())
-        return u, VesselShieldInfo(
+        return u, BatchIntervention(
             status=status, modified=modified, relaxed=relaxed, emergency=emerg, nan_proposal=~finite_u,
-            delta_norm=delta, active=active, max_violation=max_violation, relinearizations=relin,
-            model_mismatch=mismatch, invalid_inputs=geo["invalid"], barrier_centre=geo["centre"],
-            barrier_radius=geo["radius"], barrier_kind=geo["kind"], clearance=geo["clearance"],
-            barrier_value=geo["h"],
+            delta_norm=delta, n_solved=rec.n_solved, active=active, max_violation=max_violation,
+            relinearizations=relin, model_mismatch=mismatch, invalid_inputs=geo["invalid"],
+            barrier_centre=geo["centre"], barrier_radius=geo["radius"], barrier_kind=geo["kind"],
+            clearance=geo["clearance"], barrier_value=geo["h"],
             solve_time_us=(time.perf_counter_ns() - t0) * 1e-3)

@@ -15,6 +15,7 @@ import numpy as np
 
 from usv_mj.sim import rng
 from usv_mj.jit import njit
+from usv_mj.validation import check_range
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,16 +38,13 @@ class CurrentConfig:
     """Correlation time of the slow variation (s)."""
 
     def __post_init__(self) -> None:
-        values = [self.speed, self.direction_deg, self.shear, self.speed_std, self.direction_std_deg,
-                  self.time_constant]
-        if not np.isfinite(values).all():
-            raise ValueError(f"CurrentConfig has a non-finite field: {self}")
-        if not 0.0 <= self.speed <= 5.0:
-            raise ValueError(f"CurrentConfig.speed = {self.speed!r} must be in [0, 5] m/s")
-        if self.speed_std < 0 or self.direction_std_deg < 0:
-            raise ValueError("CurrentConfig.speed_std and direction_std_deg must be >= 0")
-        if not self.time_constant > 0:
-            raise ValueError(f"CurrentConfig.time_constant = {self.time_constant!r} must be > 0 s")
+        owner, inf = "CurrentConfig", np.inf
+        check_range(owner, "speed", self.speed, 0, 5, unit="m/s")
+        check_range(owner, "direction_deg", self.direction_deg, -inf, inf, unit="deg")
+        check_range(owner, "shear", self.shear, -inf, inf)
+        check_range(owner, "speed_std", self.speed_std, 0, inf, unit="m/s")
+        check_range(owner, "direction_std_deg", self.direction_std_deg, 0, inf, unit="deg")
+        check_range(owner, "time_constant", self.time_constant, 0, inf, low_open=True, unit="s")
         for eddy in self.eddies:
             if len(eddy) != 4 or not np.isfinite(eddy).all() or eddy[2] <= 0:
                 raise ValueError(f"CurrentConfig.eddies entry {eddy!r} must be (north, east, radius > 0, speed)")

@@ -1,20 +1,28 @@
-"""Standard manoeuvring trials (speed, turning circle, zig-zag, drift) for any vessel (issue #2, §4).
+"""Standard manoeuvring trials (speed, turning circle, zig-zag, drift) for any vessel.
 
 Every trial starts from rest at the origin heading north and runs the vessels of a list side by side
 as separate slots of one sim (10 km apart, so they never meet), each with its own duration scaled
 by Froude's time scale sqrt(L / 2 m) from the Otter's. Commands are shaft speeds [n_port,
 n_starboard] in rad/s, or the paper's normalised action [δ, τ] (:mod:`usv_mj.vessels.allocation`).
 Outputs use nautical frames: north/east in m, heading clockwise from north in deg, v and r positive to
-starboard. Definitions:
+starboard.
+
+Resolution: a trial steps the world one physics sub-step at a time (``TrialSpec.physics.timestep``), whatever
+the decision period, and the zig-zag reverses its command when the heading crosses the target, as the ITTC
+procedure prescribes (ITTC Recommended Procedure 7.5-04-02-01, Full Scale Manoeuvring Trials, §2.2.2; IMO
+MSC.137(76)): at the crossing time interpolated inside the sub-step (:class:`_ZigZag`). Deciding at the next
+10 Hz step instead executes up to 0.1 s late, which adds up to 1.3 deg to the Otter's first overshoot. The
+returned trajectory is sampled at the decision period (``TrialSpec.physics.control_timestep``); the metrics
+come from the sub-step series. Definitions:
 
 * speed: steady u (mean over the last 10 % of the run); t63 and t90 the first times u reaches 63 %
-  and 90 % of it (linear interpolation between control steps).
+  and 90 % of it (linear interpolation between sub-steps).
 * turning: steady u, v, r over the last 20 %; radius U / |r|; advance the distance along the initial
   heading when the heading has changed by 90 deg; tactical diameter the transfer (lateral offset) when
   it has changed by 180 deg (both measured from the start point, since the trial starts from rest).
 * zigzag A: 30 s (Froude-scaled) straight at (NH, NH), then (NH, NL) until the heading has changed by
   +A, then (NL, NH) until -A, and so on; overshoots are the peak heading changes beyond +-A after the
-  first and second switch; switch times are measured from the start of the zig-zag phase.
+  first and second switch; switch (execute) times are measured from the start of the zig-zag phase.
 * drift: propellers stopped in a current; ground speed and course (deg toward, clockwise from north)
   over the last 20 %.
 """
@@ -53,12 +61,15 @@ class TrialSpec:
     """(δ, τ) in [-1, 1] instead of shaft speeds (zigzag: δ is the switching amplitude)."""
     angle_deg: float = 10.0
     """Zig-zag heading change A (deg)."""
-    current_speed: float = 0.0
-    """m/s; the drift trial uses 0.5 m/s if left at 0."""
+    current_speed: float | None = None
+    """m/s in [0, 5]; None: 0.5 m/s for the drift trial, still water otherwise (an explicit 0 is still water)."""
     current_direction_deg: float = 90.0
     """Direction the current flows toward (deg, clockwise from north)."""
     duration: float | None = None
-    """s; None: the trial's default scaled per vessel."""
+    """s; None: the trial's default scaled per vessel (rounded up to whole decision periods)."""
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    """Physics sub-step (the resolution of every event and measured time) and decision period (the sampling
+    period of the returned trajectory); the defaults are the tasks' (0.02 s, 10 Hz)."""
 
     def __post_init__(self) -> None:
         if self.trial not in TRIALS:
@@ -73,12 +84,20 @@ class TrialSpec:
             raise ValueError(f"action = {self.action!r} must lie in [-1, 1]")
         if not 0.0 < self.angle_deg <= 90.0:
             raise ValueError(f"angle_deg = {self.angle_deg!r} must be in (0, 90]")
-        if not (np.isfinite(self.current_speed) and 0.0 <= self.current_speed <= 5.0):
+        if self.current_speed is not None and not (np.isfinite(self.current_speed)
+                                                   and 0.0 <= self.current_speed <= 5.0):
             raise ValueError(f"current_speed = {self.current_speed!r} must be in [0, 5] m/s")
         if not np.isfinite(self.current_direction_deg):
             raise ValueError("current_direction_deg must be finite")
         if self.duration is not None and not (np.isfinite(self.duration) and 1.0 <= self.duration <= 36000.0):
             raise ValueError(f"duration = {self.duration!r} must be in [1, 36000] s")
+        if not isinstance(self.physics, PhysicsConfig):
+            raise ValueError(f"physics = {self.physics!r} must be a PhysicsConfig")
+
+    @property
+    def current(self) -> float:
+        """The current speed the trial runs in (m/s): ``current_speed``, or its default when None."""
+        return (0.5 if self.trial == "drift" else 0.0) if self.current_speed is None else float(self.current_speed)
 
 
 @dataclasses.dataclass
@@ -90,7 +109,7 @@ class TrialResult:
     """Columns t, north, east, heading_deg, u, v, r_deg_s, n1, n2."""
 
     def report(self) -> dict:
-        current = self.spec.current_speed or (0.5 if self.spec.trial == "drift" else 0.0)
+        current = self.spec.current
         return {"trial": self.spec.trial, "vessel": self.vessel, **self.metrics,
                 "duration": float(self.trajectory["t"][-1]),
                 "current_speed": current, "current_direction_deg": self.spec.current_direction_deg}
@@ -100,6 +119,10 @@ def _commands(spec: TrialSpec, vessels: Sequence[VesselParams]) -> tuple[np.ndar
     """High and low shaft speeds per vessel (V, 2) for the trial: (command, alternate command)."""
     if spec.shaft_speeds is not None:
         n1, n2 = spec.shaft_speeds
+        for p in vessels:  # refused, not clipped: a trial reports what it was asked to run
+            if not (p.n_min <= n1 <= p.n_max and p.n_min <= n2 <= p.n_max):
+                raise ValueError(f"shaft_speeds = ({n1:g}, {n2:g}) rad/s must lie within {p.name}'s shaft range "
+                                 f"[{p.n_min:g}, {p.n_max:g}] rad/s")
         high = np.tile([n1, n2], (len(vessels), 1))
         return high, high[:, ::-1].copy()
     delta, tau = spec.action if spec.action is not None else DEFAULT_ACTION[spec.trial]
@@ -112,12 +135,21 @@ def _commands(spec: TrialSpec, vessels: Sequence[VesselParams]) -> tuple[np.ndar
 
 
 def run_trial(spec: TrialSpec, vessels: Sequence[VesselParams]) -> list[TrialResult]:
-    """Run one trial for each vessel (side by side, one sim) and return a result per vessel."""
+    """Run one trial for each vessel (side by side, one sim) and return a result per vessel.
+
+    The world steps one physics sub-step per call (its decision period set to the sub-step), so the zig-zag
+    switches where the heading crosses +-A (:class:`_ZigZag`); the decision period ``spec.physics.control_timestep``
+    only sets the sampling of the returned trajectory.
+    """
     vessels = list(vessels)
+    physics = spec.physics
     time_scale = np.sqrt(np.array([p.length for p in vessels]) / 2.0)
     durations = spec.duration * np.ones(len(vessels)) if spec.duration else BASE_DURATION[spec.trial] * time_scale
-    current_speed = spec.current_speed or (0.5 if spec.trial == "drift" else 0.0)
-    config = WorldConfig(physics=PhysicsConfig(),
+    # Whole decision periods per vessel (the last trajectory sample is the end of the run), in sub-steps.
+    samples = np.ceil(durations / physics.control_timestep - 1e-9).astype(int)
+    steps = samples * physics.substeps
+    current_speed = spec.current
+    config = WorldConfig(physics=dataclasses.replace(physics, control_timestep=physics.timestep),
                          current=CurrentConfig(speed=current_speed, direction_deg=spec.current_direction_deg),
                          sensors=SensorConfig(sigma_position=0.0, sigma_heading_deg=0.0))
     world = World(vessels, num_sims=1, config=config)
@@ -127,14 +159,13 @@ def run_trial(spec: TrialSpec, vessels: Sequence[VesselParams]) -> list[TrialRes
     high, low = _commands(spec, vessels)
     if spec.trial == "drift":
         high = low = np.zeros_like(high)
-    steps = int(np.ceil(durations.max() / world.control_dt))
-    psi0 = world.heading_unwrapped()[0].copy()
-    run_up = ZIGZAG_RUN_UP * time_scale
-    phase = np.zeros(len(vessels), dtype=int)  # zigzag: 0 run-up, 1 turning to +A, 2 turning to -A
-    switches: list[list[float]] = [[] for _ in vessels]
-    angle = np.deg2rad(spec.angle_deg)
-    columns = {k: np.zeros((steps + 1, len(vessels))) for k in ("t", "north", "east", "heading_deg", "u", "v",
-                                                                 "r_deg_s", "n1", "n2")}
+    command, psi0 = high, world.heading_unwrapped()[0].copy()
+    zigzag = None
+    if spec.trial == "zigzag":
+        lag = np.array([p.shaft_time_constant for p in vessels])
+        zigzag = _ZigZag(high, low, ZIGZAG_RUN_UP * time_scale, np.deg2rad(spec.angle_deg), lag, physics.timestep)
+    columns = {k: np.zeros((steps.max() + 1, len(vessels))) for k in ("t", "north", "east", "heading_deg", "u",
+                                                                       "v", "r_deg_s", "n1", "n2")}
 
     def record(k: int) -> None:
         eta, nu, shaft = world.eta()[0], world.nu()[0], world.shaft_speed()[0]
@@ -145,28 +176,79 @@ def run_trial(spec: TrialSpec, vessels: Sequence[VesselParams]) -> list[TrialRes
         columns["n1"][k], columns["n2"][k] = shaft[:, 0], shaft[:, 1]
 
     record(0)
-    for k in range(steps):
-        command = high
-        if spec.trial == "zigzag":
-            t = world.time[0]
-            change = world.heading_unwrapped()[0] - psi0
-            start_zigzag = (phase == 0) & (t >= run_up)
-            phase[start_zigzag] = 1
-            for i in np.flatnonzero(((phase == 1) & (change >= angle)) | ((phase == 2) & (change <= -angle))):
-                switches[i].append(t - run_up[i])
-                phase[i] = 3 - phase[i]
-            straight = np.tile(high[:, :1], (1, 2))
-            command = np.where((phase == 0)[:, None], straight, np.where((phase == 1)[:, None], high, low))
+    for k in range(steps.max()):
+        if zigzag is not None:
+            command = zigzag.command(k, world.time[0], world.heading_unwrapped()[0] - psi0, world.nu()[0, :, 2])
         world.step(shaft_speed=command[None])
         record(k + 1)
 
     results = []
     for i, vessel in enumerate(vessels):
-        n = int(np.ceil(durations[i] / world.control_dt)) + 1
-        trajectory = {name: values[:n, i].copy() for name, values in columns.items()}
-        metrics = _metrics(spec, trajectory, switches[i], run_up[i], angle)
+        series = {name: values[: steps[i] + 1, i].copy() for name, values in columns.items()}
+        metrics = _metrics(spec, series, zigzag.switches(i) if zigzag else [])
+        trajectory = {name: values[:: physics.substeps] for name, values in series.items()}
         results.append(TrialResult(vessel.name, spec, metrics, trajectory))
     return results
+
+
+class _ZigZag:
+    """The zig-zag's commands, sub-step by sub-step, vectorised over the vessels.
+
+    Each sub-step of length h starts with the heading change psi - psi0 and the yaw rate r of every vessel. A
+    vessel turning toward +-A whose heading crosses the target within the coming sub-step (by linear
+    extrapolation with r, at the fraction f of the sub-step; f = 0 once it has crossed) switches there: the
+    sub-step's constant command is the zero-order-hold equivalent of a switch at t + f h, the blend
+    n_old + w (n_new - n_old) with w = (1 - exp(-(1 - f) h / T_n)) / (1 - exp(-h / T_n)), whose exact first-order
+    shaft lag (time constant T_n) ends the sub-step where a switch at t + f h would. From the next sub-step on,
+    the command is the new one.
+
+    Args:
+      high, low: the (NH, NL) and (NL, NH) shaft speeds (rad/s), (V, 2).
+      run_up: duration of the straight approach at (NH, NH) per vessel (s), (V,).
+      angle: the heading change A (rad).
+      lag: shaft time constants T_n (s), (V,).
+      h: the physics sub-step (s).
+    """
+
+    SWITCHES = 3  # the first three executes bound the first two overshoot windows
+
+    def __init__(self, high, low, run_up, angle, lag, h):
+        self.high, self.low, self.run_up, self.angle, self.lag, self.h = high, low, run_up, angle, lag, h
+        self.straight = np.tile(high[:, :1], (1, 2))
+        self.phase = np.zeros(len(run_up), dtype=int)  # 0: run-up, 1: turning to +A, 2: turning to -A
+        self.start = np.full(len(run_up), np.nan)  # time of the first execute (s)
+        self.steps = np.full((len(run_up), self.SWITCHES), -1)  # sub-step of each switch
+        self.times = np.full((len(run_up), self.SWITCHES), np.nan)  # time of each switch (s)
+        self.count = np.zeros(len(run_up), dtype=int)
+
+    def _phase_command(self) -> np.ndarray:
+        turning = np.where((self.phase == 1)[:, None], self.high, self.low)
+        return np.where((self.phase == 0)[:, None], self.straight, turning)
+
+    def command(self, k: int, t: float, change: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """Shaft speeds (V, 2) for sub-step ``k`` starting at time ``t`` (s), given the heading change (rad) and
+        the yaw rate r (rad/s) of every vessel."""
+        starting = (self.phase == 0) & (t >= self.run_up)
+        self.phase[starting], self.start[starting] = 1, t
+        sign = np.where(self.phase == 1, 1.0, -1.0)
+        remaining = sign * self.angle - change  # heading change still to go (rad)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fraction = np.where(sign * remaining <= 0.0, 0.0, remaining / (rate * self.h))
+        switch = (self.phase > 0) & (fraction >= 0.0) & (fraction < 1.0)
+        logged = switch & (self.count < self.SWITCHES)
+        self.steps[logged, self.count[logged]] = k
+        self.times[logged, self.count[logged]] = t + fraction[logged] * self.h
+        self.count += switch
+        old = self._phase_command()
+        self.phase[switch] = 3 - self.phase[switch]
+        new = self._phase_command()
+        hold = np.clip(fraction, 0.0, 1.0) * self.h
+        weight = np.where(switch, np.expm1(-(self.h - hold) / self.lag) / np.expm1(-self.h / self.lag), 1.0)
+        return old + weight[:, None] * (new - old)
+
+    def switches(self, i: int) -> list[tuple[int, float]]:
+        """The switches of vessel ``i``: (sub-step, time since the first execute in s), at most three."""
+        return [(int(k), float(t - self.start[i])) for k, t in zip(self.steps[i], self.times[i]) if k >= 0]
 
 
 def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
@@ -179,7 +261,9 @@ def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
     return float(t[k - 1] + (level - x[k - 1]) / (x[k] - x[k - 1]) * (t[k] - t[k - 1]))
 
 
-def _metrics(spec: TrialSpec, tr: dict, switches: list[float], run_up: float, angle: float) -> dict:
+def _metrics(spec: TrialSpec, tr: dict, switches: list[tuple[int, float]]) -> dict:
+    """The trial's figures from its sub-step series ``tr``; ``switches`` are the zig-zag's first switches
+    (sub-step, time since the first execute in s)."""
     t = tr["t"]
     tail = slice(int(0.8 * len(t)), None)
     if spec.trial == "speed":
@@ -198,14 +282,11 @@ def _metrics(spec: TrialSpec, tr: dict, switches: list[float], run_up: float, an
                 "tactical_diameter": float(abs(tr["east"][t180[0]])) if len(t180) else None}
     if spec.trial == "zigzag":
         change = tr["heading_deg"] - tr["heading_deg"][0]
-        a = np.rad2deg(angle)
-        overshoots = []
-        for j, t_switch in enumerate(switches[:2]):
-            window = (t >= t_switch + run_up) & (t < (switches[j + 1] + run_up if j + 1 < len(switches) else np.inf))
-            peak = change[window].max() if j % 2 == 0 else -change[window].min()
-            overshoots.append(float(peak - a))
-        overshoots += [None] * (2 - len(overshoots))
-        times = [*switches[:2], None, None][:2]
+        overshoots, times = [None, None], [None, None]
+        for j, (k, t_switch) in enumerate(switches[:2]):
+            window = change[k: switches[j + 1][0] if j + 1 < len(switches) else None]
+            overshoots[j] = float((window.max() if j % 2 == 0 else -window.min()) - spec.angle_deg)
+            times[j] = t_switch
         return {"first_overshoot_deg": overshoots[0], "second_overshoot_deg": overshoots[1],
                 "t_first_execute": times[0], "t_second_execute": times[1]}
     # drift

@@ -10,11 +10,13 @@ are ``qpos[3 i : 3 i + 3] = [x_east, y_north, theta]`` and its actuators ``ctrl/
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import mujoco
 
 from assets import ASSETS_DIR
+from usv_mj.validation import check_range
 from usv_mj.vessels.params import VesselParams
 
 PARENT_HULL_XML = ASSETS_DIR / "vessels" / "otter.xml"
@@ -38,12 +40,18 @@ class PhysicsConfig:
     contacts: bool = True
     """MuJoCo contact detection between hulls. Tasks turn it off: they detect collisions themselves (exact hull
     rectangles, usv_mj.tasks.geometry) and end the episode, so contact forces would never matter to the ego."""
+    position_limit: float = 1e6
+    """Largest |north| and |east| (m) a reset accepts: 1000 km, past every map (at most 10 km) and the task layer's
+    parked slots (about 100 km out), where float64 positions still resolve 1e-10 m. Allowed (0, 1e8]."""
+    speed_limit_factor: float = 10.0
+    """A reset's |u| and |v| must be at most this multiple of the slot class's calm-water top speed
+    (``VesselParams.max_speed``), and |r| this multiple of top speed / length (rad/s). Allowed [1, 1000]."""
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.timestep <= 0.05:
-            raise ValueError(f"PhysicsConfig.timestep = {self.timestep!r} must be in (0, 0.05] s")
-        if not self.control_timestep >= self.timestep:
-            raise ValueError(f"PhysicsConfig.control_timestep = {self.control_timestep!r} must be >= timestep")
+        check_range("PhysicsConfig", "position_limit", self.position_limit, 0, 1e8, low_open=True, unit="m")
+        check_range("PhysicsConfig", "speed_limit_factor", self.speed_limit_factor, 1, 1000)
+        check_range("PhysicsConfig", "timestep", self.timestep, 0, 0.05, low_open=True, unit="s")
+        check_range("PhysicsConfig", "control_timestep", self.control_timestep, self.timestep, math.inf, unit="s")
         ratio = self.control_timestep / self.timestep
         if abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from usv_mj.sim import rng
+from usv_mj.validation import check_interval, check_range
 
 Range = tuple[float, float]
 
@@ -42,12 +43,11 @@ class RandomizationConfig:
             value = getattr(self, field.name)
             if value is None:
                 continue
-            if len(value) != 2 or not np.isfinite(value).all() or value[0] > value[1]:
-                raise ValueError(f"RandomizationConfig.{field.name} = {value!r} must be a (low, high) pair, low <= high")
-            if field.name in self.HULL + ("noise_scale",) and value[0] <= 0:
-                raise ValueError(f"RandomizationConfig.{field.name} = {value!r}: factors must be > 0")
-            if field.name in ("current_speed", "latency") and value[0] < 0:
-                raise ValueError(f"RandomizationConfig.{field.name} = {value!r} must be >= 0")
+            low = check_interval("RandomizationConfig", field.name, value)[0]
+            if field.name in self.HULL + ("noise_scale",):  # factors
+                check_range("RandomizationConfig", f"{field.name}[0]", low, 0, np.inf, low_open=True)
+            elif field.name in ("current_speed", "latency"):
+                check_range("RandomizationConfig", f"{field.name}[0]", low, 0, np.inf)
 
     @classmethod
     def standard(cls) -> RandomizationConfig:

@@ -66,10 +66,15 @@ def _normal_kernel(key, sim_ids, counters, size, lanes, out):
             out[i, k] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
 
 
+#: Seeds are integers in ``[0, SEED_BOUND)``: :func:`stream_key` puts the seed in the low 32 bits of the key and
+#: the stream's CRC-32 in the high 32, so two (seed, stream) pairs never share a key. Every command takes this range.
+SEED_BOUND = 2**32
+
+
 def stream_key(seed: int, stream: str) -> np.uint64:
-    """A 64-bit key for the named stream of a seed."""
-    if not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed = {seed!r} must be a non-negative integer")
+    """A 64-bit key for the named stream of a seed, ``0 <= seed < SEED_BOUND``."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < SEED_BOUND:
+        raise ValueError(f"seed = {seed!r} must be an integer in [0, 2**32)")
     return _splitmix64(np.uint64(seed) ^ np.uint64(zlib.crc32(stream.encode()) << 32))
 
 

@@ -15,8 +15,10 @@ import dataclasses
 
 import numpy as np
 
+from usv_mj.geometry import wrap_angle
 from usv_mj.sim import rng
 from usv_mj.jit import njit
+from usv_mj.validation import check_interval, check_range
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,12 +36,8 @@ class SensorConfig:
 
     def __post_init__(self) -> None:
         for name in ("sigma_position", "sigma_heading_deg", "sigma_velocity", "sigma_yaw_rate_deg"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"SensorConfig.{name} = {value!r} must be finite and >= 0")
-        lo, hi = self.latency
-        if not (np.isfinite([lo, hi]).all() and 0.0 <= lo <= hi <= 2.0):
-            raise ValueError(f"SensorConfig.latency = {self.latency!r} must satisfy 0 <= low <= high <= 2 s")
+            check_range("SensorConfig", name, getattr(self, name), 0, np.inf)
+        check_interval("SensorConfig", "latency", self.latency, 0.0, 2.0, unit="s")
 
 
 @dataclasses.dataclass
@@ -132,5 +130,5 @@ def _read_kernel(history, head, step, latency, dt, noise, channels, sigma, noise
             for i in range(channels.shape[0]):
                 state[channels[i]] = state[channels[i]] + noise[b, j, i] * sigma[channels[i]] * noise_scale[b]
             eta[b, j, 0], eta[b, j, 1] = state[0], state[1]
-            eta[b, j, 2] = (state[2] + np.pi) % (2.0 * np.pi) - np.pi  # frames.wrap_pi
+            eta[b, j, 2] = wrap_angle(state[2])
             nu[b, j, 0], nu[b, j, 1], nu[b, j, 2] = state[3], state[4], state[5]

@@ -23,6 +23,7 @@ import numpy as np
 
 from usv_mj.sim import rng
 from usv_mj.jit import njit
+from usv_mj.validation import check_range
 
 GRAVITY = 9.81
 RHO_AIR = 1.225  # kg/m^3
@@ -46,14 +47,11 @@ class WeatherConfig:
     """Wind coefficients (Fossen 2021, eq. 10.13 ranges: c_x 0.5-0.9, c_y 0.7-0.95, c_n 0.05-0.2)."""
 
     def __post_init__(self) -> None:
-        if self.sea_state not in range(10):
-            raise ValueError(f"WeatherConfig.sea_state = {self.sea_state!r} must be an integer in 0..9 (WMO code)")
-        if not np.isfinite(self.wind_from_deg):
-            raise ValueError("WeatherConfig.wind_from_deg must be finite")
-        if not 0.0 <= self.gust_intensity <= 1.0:
-            raise ValueError(f"WeatherConfig.gust_intensity = {self.gust_intensity!r} must be in [0, 1]")
-        if not self.gust_time_constant > 0:
-            raise ValueError("WeatherConfig.gust_time_constant must be > 0 s")
+        owner = "WeatherConfig"
+        check_range(owner, "sea_state", self.sea_state, 0, 9, integer=True, unit="(WMO sea-state code)")
+        check_range(owner, "wind_from_deg", self.wind_from_deg, -np.inf, np.inf, unit="deg")
+        check_range(owner, "gust_intensity", self.gust_intensity, 0, 1)
+        check_range(owner, "gust_time_constant", self.gust_time_constant, 0, np.inf, low_open=True, unit="s")
 
     @property
     def significant_wave_height(self) -> float:

@@ -12,6 +12,10 @@ so that MuJoCo's own dynamics (M_mj q_ddot + c = qfrc_applied) reproduce Fossen'
 exactly. M_mj and the bias c are the planar rigid-body terms of the MJCF body (mass m, CG x_g ahead
 of the origin, yaw inertia I_g), written analytically and tested against ``mj_fullM``/``mj_rne``.
 Contacts, when they occur, act on the rigid body only (added mass ignored); contacts end episodes.
+
+Nothing is clipped or silently reset: commands of another shape or outside their ranges, and reset states outside
+physical ranges, raise a ValueError naming the field and range; a non-finite state or a MuJoCo warning (MuJoCo's
+own reset of a sim that blew up) raises :class:`PhysicsError` naming the sim and vessel (:mod:`usv_mj.sim.guards`).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import numpy as np
 
 from usv_mj import frames
 from usv_mj.sim.currents import CurrentConfig, CurrentField
+from usv_mj.sim.guards import PhysicsError, check_reset_state, install_warning_handler, warning_error
 from usv_mj.sim.hydrodynamics import HullArrays, joint_acceleration_into
 from usv_mj.jit import njit
 from usv_mj.sim.model import PhysicsConfig, build_model, geometry_scale, vessel_prefix
@@ -34,10 +39,6 @@ from usv_mj.sim.sensors import SensorConfig, SensorReading, Sensors
 from usv_mj.vessels.allocation import action_to_shaft_speeds
 from usv_mj.vessels.params import VesselParams
 from usv_mj.sim.weather import Weather, WeatherConfig
-
-
-class PhysicsError(RuntimeError):
-    """A sim's state turned non-finite or MuJoCo failed; the message names the sim and quantity."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,10 +83,14 @@ class World:
         self.model = build_model(self.vessels, physics)
         nthread = nthread or min(self.num_sims, os.cpu_count() or 1)
         self.batch = mujoco.batch.Batch(self.model, nsim=self.num_sims, nthread=nthread)
+        self._warnings = self.batch.warning  # (B, mjNWARNING, [lastinfo, count]), cleared by a sim's reset
+        install_warning_handler()  # MuJoCo's text to logging, not MUJOCO_LOG.TXT in the user's folder
 
         self.slot_params = [self.vessels] * self.num_sims
         """The vessel class of each slot of each sim (B rows of V), see :meth:`assign_vessels`."""
         self._custom_classes = False
+        self._top_speed, self._length = np.empty((2, self.num_sims, self.num_vessels))  # of each slot's class
+        self._class_limits(np.arange(self.num_sims))
         self.hull = HullArrays.from_params(self.vessels, self.num_sims)
         self.current = CurrentField(self.config.current, self.sim_ids, seed)
         self.weather = Weather(self.config.weather, self.sim_ids, seed)
@@ -128,7 +133,14 @@ class World:
         for sim, row in zip(ids, rows):
             self.slot_params[sim] = row
         self._custom_classes = True
+        self._class_limits(ids)
         self._randomize(ids, redraw=False)
+
+    def _class_limits(self, ids: np.ndarray) -> None:
+        """Calm-water top speed (m/s) and length (m) of each slot's class in sims ``ids``, for :meth:`reset`."""
+        rows = [self.slot_params[i] for i in ids]
+        self._top_speed[ids] = [[p.max_speed for p in row] for row in rows]
+        self._length[ids] = [[p.length for p in row] for row in rows]
 
     def _randomize(self, ids: np.ndarray, redraw: bool = True) -> None:
         """Draw the domain of sims ``ids`` for their current episode and apply it everywhere."""
@@ -161,6 +173,7 @@ class World:
         mass = self.batch.expand("body_mass")
         inertia = self.batch.expand("body_inertia")
         dynprm = self.batch.expand("actuator_dynprm")
+        ctrlrange, actrange = self.batch.expand("actuator_ctrlrange"), self.batch.expand("actuator_actrange")
         for j, body in enumerate(bodies):  # a loop over vessel slots (V), vectorized over sims
             # Roll and pitch inertias do not enter the planar dynamics: box estimates, as in model.py.
             length, beam = hull.length[ids, j], np.array([self.slot_params[i][j].beam for i in ids])
@@ -169,6 +182,8 @@ class World:
             inertia[ids, body, 2] = hull.inertia_cg[ids, j]
             mass[ids, body] = hull.mass[ids, j]
             dynprm[ids, 2 * j, 0] = dynprm[ids, 2 * j + 1, 0] = hull.shaft_time_constant[ids, j]
+            for limits in (ctrlrange, actrange):  # the class's shaft range, not the compiled slot class's
+                limits[ids, 2 * j:2 * j + 2] = np.stack([hull.n_min[ids, j], hull.n_max[ids, j]], -1)[:, None]
         if self._custom_classes:
             self._write_geometry(ids, bodies)
         self.batch.set_const(ids)
@@ -262,9 +277,10 @@ class World:
         nu = np.zeros((n, v, 3)) if nu is None else np.broadcast_to(np.asarray(nu, float), (n, v, 3))
         shaft = np.zeros((n, v, 2)) if shaft_speed is None else np.broadcast_to(np.asarray(shaft_speed, float),
                                                                                  (n, v, 2))
-        for name, value in (("eta", eta), ("nu", nu), ("shaft_speed", shaft)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"World.reset: {name} contains NaN or inf")
+        physics = self.config.physics  # refused before anything is written (usv_mj.sim.guards)
+        check_reset_state(ids, eta, nu, shaft, physics.position_limit,
+                          physics.speed_limit_factor * self._top_speed[ids], self._length[ids], self.hull.n_min[ids],
+                          self.hull.n_max[ids])
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         qpos = frames.qpos_from_eta(eta)
         self._qpos[ids] = qpos.reshape(n, 3 * v)
@@ -280,21 +296,36 @@ class World:
         """Advance every sim by one control step.
 
         Args:
-          shaft_speed: commanded shaft speeds (rad/s), (B, V, 2); clipped to each class's range.
+          shaft_speed: commanded shaft speeds (rad/s), (B, V, 2), each within its class's [n_min, n_max].
           action: alternatively, the paper's normalised actions [δ, τ] in [-1, 1], (B, V, 2)
             (:func:`usv_mj.vessels.action_to_shaft_speeds`).
+
+        Raises:
+          ValueError: a command of another shape, non-finite or outside its range (nothing is clipped: the
+            message names the sim, vessel, value and range).
+          PhysicsError: the state turned non-finite, or MuJoCo warned about a sim (and reset it by itself).
         """
         if (shaft_speed is None) == (action is None):
             raise ValueError("World.step needs exactly one of shaft_speed or action")
         shape = (self.num_sims, self.num_vessels, 2)
+        name, command = ("action", action) if action is not None else ("shaft_speed", shaft_speed)
+        command = np.asarray(command, dtype=float)
+        if command.shape != shape:
+            raise ValueError(f"World.step: {name} must have shape (B, V, 2) = {shape}, got {command.shape}")
         if action is not None:
-            action = np.broadcast_to(np.asarray(action, float), shape)
-            shaft_speed = action_to_shaft_speeds(action, self.hull.k_forward, self.hull.k_reverse,
-                                                 self.hull.n_min, self.hull.n_max)
-        shaft_speed = np.broadcast_to(np.asarray(shaft_speed, float), shape)
-        if not _command(np.ascontiguousarray(shaft_speed), self.hull.n_min, self.hull.n_max, self._ctrl, self._command):
-            sim = int(np.argwhere(~np.isfinite(shaft_speed))[0, 0])
-            raise ValueError(f"World.step: shaft_speed command of sim {sim} is NaN or inf")
+            bad = _outside_unit_box(command)
+            if bad >= 0:
+                bad = np.unravel_index(bad, shape)
+                raise ValueError(f"World.step: action[{bad[0]}, {bad[1]}, {bad[2]}] = {float(command[bad]):g} is "
+                                 f"outside [-1, 1]")
+            command = action_to_shaft_speeds(command, self.hull.k_forward, self.hull.k_reverse, self.hull.n_min,
+                                             self.hull.n_max)
+        bad = _command(np.ascontiguousarray(command), self.hull.n_min, self.hull.n_max, self._ctrl, self._command)
+        if bad >= 0:
+            sim, vessel, k = np.unravel_index(bad, shape)
+            raise ValueError(f"World.step: shaft_speed[{sim}, {vessel}, {k}] = {float(command[sim, vessel, k]):g} "
+                             f"rad/s is outside the class's range [{self.hull.n_min[sim, vessel]:g}, "
+                             f"{self.hull.n_max[sim, vessel]:g}] rad/s")
         self.current.advance(self.control_dt)
         self.weather.advance(self.control_dt)
         frames.joint_state(self._qpos, self._qvel, self._act, self._state[0], self._shafts[0])
@@ -343,7 +374,9 @@ class World:
         except mujoco.batch.SimulationError as error:
             sim = int(error.ids[0])
             raise PhysicsError(f"MuJoCo failed in sims {error.ids.tolist()}: {self.batch.error(sim)}") from None
-        _correct_position(self._qpos, self._qacc, 0.5 * self.dt * self.dt)
+        # MuJoCo's warnings, after every sub-step (a later one would overwrite the DOF MuJoCo named):
+        if _correct_position(self._qpos, self._qacc, 0.5 * self.dt * self.dt, self._warnings):
+            raise warning_error(self._warnings, self.time)
         self._state_finite = frames.joint_state(self._qpos, self._qvel, self._act, start, shaft)
 
     def _raise_nonfinite(self, values: np.ndarray, what: str) -> None:
@@ -382,17 +415,19 @@ class World:
 # its shafts 2j, 2j+1. The work arrays are C-contiguous (k, B, V).
 @njit
 def _command(shaft_speed, n_min, n_max, ctrl, command):
-    """ctrl (MuJoCo's, B x 2V) and command (2, B, V) = shaft_speed (B, V, 2) clipped to [n_min, n_max] (B, V),
-    if every shaft speed is finite; returns whether they are (and writes nothing if not)."""
-    for value in shaft_speed.flat:
-        if not np.isfinite(value):
-            return False
+    """ctrl (MuJoCo's, B x 2V) and command (2, B, V) = shaft_speed (B, V, 2), if every shaft speed is within its
+    [n_min, n_max] (B, V); returns -1, or the flat index of the first that is not (NaN included) and writes
+    nothing."""
     for b in range(command.shape[1]):
         for j in range(command.shape[2]):
             for k in range(2):
-                value = min(max(shaft_speed[b, j, k], n_min[b, j]), n_max[b, j])
-                ctrl[b, 2 * j + k] = command[k, b, j] = value
-    return True
+                if not n_min[b, j] <= shaft_speed[b, j, k] <= n_max[b, j]:
+                    return (b * command.shape[2] + j) * 2 + k
+    for b in range(command.shape[1]):
+        for j in range(command.shape[2]):
+            for k in range(2):
+                ctrl[b, 2 * j + k] = command[k, b, j] = shaft_speed[b, j, k]
+    return -1
 
 
 @njit
@@ -428,8 +463,23 @@ def _applied_force(state, trig, accel, mass, x_g, inertia_origin, qfrc):
 
 
 @njit
-def _correct_position(qpos, qacc, gain):
-    """qpos -= gain * qacc: the trapezoidal position of :meth:`World._substep` (gain = dt^2 / 2)."""
+def _outside_unit_box(action):
+    """The flat index of the first entry of ``action`` outside [-1, 1] (NaN included), or -1."""
+    for i, value in enumerate(action.flat):
+        if not -1.0 <= value <= 1.0:
+            return i
+    return -1
+
+
+@njit
+def _correct_position(qpos, qacc, gain, warnings):
+    """qpos -= gain * qacc: the trapezoidal position of :meth:`World._substep` (gain = dt^2 / 2), unless one of
+    MuJoCo's warning counters ``warnings`` (B, mjNWARNING, 2) is set: returns whether one is (MuJoCo has then
+    reset a sim; the caller raises)."""
+    for value in warnings.flat:
+        if value:
+            return True
     for b in range(qpos.shape[0]):
         for k in range(qpos.shape[1]):
             qpos[b, k] -= gain * qacc[b, k]
+    return False

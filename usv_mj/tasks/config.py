@@ -9,6 +9,7 @@ from usv_mj.sim.model import PhysicsConfig
 from usv_mj.sim.randomization import RandomizationConfig
 from usv_mj.tasks.rewards import RewardConfig
 from usv_mj.tasks.trg import TRGConfig
+from usv_mj.validation import check_range
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,14 +43,11 @@ class TaskConfig:
     randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.max_traffic, int) or not 1 <= self.max_traffic <= 64:
-            raise ValueError(f"TaskConfig.max_traffic = {self.max_traffic!r} must be an integer in [1, 64]")
-        if not isinstance(self.max_obstacles, int) or not 0 <= self.max_obstacles <= 64:
-            raise ValueError(f"TaskConfig.max_obstacles = {self.max_obstacles!r} must be an integer in [0, 64]")
-        for name in ("time_limit_s", "waypoint_radius_m", "perception_range_m", "obstacle_range_m"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and 0 < value < 1e6):
-                raise ValueError(f"TaskConfig.{name} = {value!r} must be in (0, 1e6)")
+        check_range("TaskConfig", "max_traffic", self.max_traffic, 1, 64, integer=True)
+        check_range("TaskConfig", "max_obstacles", self.max_obstacles, 0, 64, integer=True)
+        for name, unit in (("time_limit_s", "s"), ("waypoint_radius_m", "m"), ("perception_range_m", "m"),
+                           ("obstacle_range_m", "m")):
+            check_range("TaskConfig", name, getattr(self, name), 0, 1e6, low_open=True, high_open=True, unit=unit)
 
     def replace(self, **changes) -> TaskConfig:
         return dataclasses.replace(self, **changes)
@@ -62,6 +60,7 @@ BUILTIN_TASKS = (
     TaskConfig("heavy", "task_heavy", waypoint_radius_m=10.0, time_limit_s=400.0),
     TaskConfig("all_aggressive", "task_all_aggressive"),
     TaskConfig("edge_case", "edge_cases"),
+    TaskConfig("edge_case_pursuit", "edge_cases_pursuit"),
     TaskConfig("mixed", "mixed"),
     TaskConfig("crossing", "crossing", max_traffic=2),
 )

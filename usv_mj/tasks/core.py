@@ -4,8 +4,10 @@ Every adapter (dm_control, rsl-rl, Gymnasium) is a thin layer over :class:`Marit
 observation or physics code lives anywhere else. One control step (0.1 s, paper §5.2.1):
 
 1. scenario events (sudden swerve, current surge) take effect;
-2. traffic vessels act (behaviour archetype + autopilot, on the true state) and the ego's action is applied;
-3. the world steps (physics sub-steps), the sensors read (noise, latency; ghost vessels hidden, dropouts held);
+2. traffic vessels act (route, behaviour archetype, chart guard, autopilot; on the true state) and the ego's
+   action is applied;
+3. the world steps (physics sub-steps); traffic vessels on land or an obstacle run aground (an event, they stop);
+   the sensors read (noise, latency; ghost vessels hidden, dropouts held);
 4. waypoints advance, collisions and goal are checked (true state), the reward terms of Table 3 are computed;
 5. the TRG (§3.4.1) and the observation are built from what the ego perceives;
 6. with ``auto_reset``, finished sims start their next episode (rsl-rl convention: resets inside ``step``).
@@ -20,16 +22,18 @@ import numpy as np
 
 from usv_mj.sim import rng
 from usv_mj.colregs import ComplianceRecorder, EncounterTracker
+from usv_mj.geometry import ground_velocity
 from usv_mj.scenarios import ScenarioSpec, generate
 from usv_mj.tasks import rewards
+from usv_mj.tasks.chart import chart_field, traffic_groundings
 from usv_mj.tasks.config import TaskConfig
 from usv_mj.tasks.ego_state import advance_waypoints, vessel_ranges
-from usv_mj.tasks.geometry import circle_clearance, hulls_overlap, polygon_clearance
+from usv_mj.tasks.geometry import circle_clearance, hull_polygon_clearance, hulls_overlap
 from usv_mj.tasks.observations import encode
 from usv_mj.tasks.perception import Perception, nearest_obstacles
 from usv_mj.tasks.recorder import EpisodeBuffer
 from usv_mj.tasks.scene import SceneArrays, assign_rows, padded_sizes, scene_arrays
-from usv_mj.traffic import Archetype, TrafficController, ground_velocity, hull_max_speed
+from usv_mj.traffic import TrafficController, hull_max_speed
 from usv_mj.tasks.trg import attention_adjacency, build_trg
 from usv_mj.vessels import get_vessel
 from usv_mj.sim.world import World, WorldConfig
@@ -61,6 +65,11 @@ class MaritimeEnv:
       record: keep an :class:`~usv_mj.tasks.episode.EpisodeRecord` of every finished episode in ``records``.
       sim_ids: global sim indices (see :class:`~usv_mj.sim.world.World`): a one-sim env with ``sim_ids=[k]`` plays
         exactly what sim k of a larger batch plays.
+
+    Episode identity: sim i's e-th episode (auto-reset, or :meth:`reset` without ``episodes``) plays scenario
+    ``generate(distribution, i * 100003 + e, seed)`` with the random streams of global sim i. A runner that hands
+    episodes of a fixed set to whichever sim is free passes ``reset(ids, episodes=k)`` instead: episode k is
+    then what sim k plays first, whichever sim of how large a batch plays it.
     """
 
     def __init__(self, config: TaskConfig, num_envs: int = 1, seed: int = 0,
@@ -68,12 +77,13 @@ class MaritimeEnv:
                  sim_ids: Sequence[int] | None = None, nthread: int | None = None):
         self.config, self.num_envs, self.seed = config, int(num_envs), int(seed)
         self.auto_reset, self.record = auto_reset, record
-        self.sim_ids = np.arange(self.num_envs) if sim_ids is None else np.asarray(sim_ids, dtype=np.int64)
+        self.sim_ids = np.arange(self.num_envs) if sim_ids is None else np.array(sim_ids, dtype=np.int64)
         self._fixed = list(scenarios) if scenarios is not None else None
         if self._fixed is not None and not self._fixed:
             raise ValueError("MaritimeEnv: scenarios is empty")
         self.num_vessels = 1 + config.max_traffic
         self.episode = np.zeros(self.num_envs, np.int64)
+        self._episode_base = np.zeros(self.num_envs, np.int64)  # episode[i] at which sim i's stream sequence began
         self.scenarios: list[ScenarioSpec] = [None] * self.num_envs  # type: ignore[list-item]
         default = [get_vessel("usv16")] + [get_vessel("workboat")] * config.max_traffic
         world_config = WorldConfig(physics=config.physics, randomization=config.randomization)
@@ -100,6 +110,9 @@ class MaritimeEnv:
         self._judged = np.zeros(b, np.int64)
         self._passed = np.zeros(b, np.int64)
         self._swerved = np.zeros((b, v), bool)
+        self._grounded = np.zeros((b, v), bool)  # traffic vessels aground this episode (stopped)
+        self.traffic_events: list[list[dict]] = [[] for _ in range(b)]
+        """Per sim, the traffic events of its running episode (groundings: kind, t, vessel slot, position)."""
         self._last_reading = None
         self._observation: dict[str, np.ndarray] = {}
         self._started = np.zeros(b, bool)  # sims that have played an episode: their next reset moves on
@@ -108,21 +121,49 @@ class MaritimeEnv:
 
     # ------------------------------------------------------------------------------------------------
     def _scenario(self, i: int) -> ScenarioSpec:
+        local = int(self.episode[i] - self._episode_base[i])
         if self._fixed is not None:
-            return self._fixed[(int(self.sim_ids[i]) + self.num_envs * int(self.episode[i])) % len(self._fixed)]
-        index = int(self.sim_ids[i]) * 100_003 + int(self.episode[i])
+            return self._fixed[(int(self.sim_ids[i]) + self.num_envs * local) % len(self._fixed)]
+        index = int(self.sim_ids[i]) * 100_003 + local
         return generate(self.config.distribution, index, self.seed)
 
-    def reset(self, ids: Sequence[int] | None = None) -> dict[str, np.ndarray]:
-        """Start new episodes in sims ``ids`` (default all) and return the observation of every sim."""
+    def reset(self, ids: Sequence[int] | None = None,
+              episodes: Sequence[int] | None = None) -> dict[str, np.ndarray]:
+        """Start new episodes in sims ``ids`` (default all) and return the observation of every sim.
+
+        Args:
+          ids: the sims to reset.
+          episodes: optional, one index >= 0 per sim of ``ids``: the episode of the task's episode set each plays
+            next. Episode k is what global sim k plays first: scenario ``generate(distribution, k * 100003, seed)``
+            (fixed ``scenarios``: ``scenarios[k % n]``), and the domain draws, sensor noise, scenario latency and
+            traffic draws of sim k from its first episode on. It depends on (config, seed, k) alone, not on which
+            sim of how large a batch plays it; ``episode[i]`` is k while it runs.
+        """
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
         if len(ids) == 0:
             return self._observation
-        self.episode[ids] += self._started[ids]
+        if episodes is None:
+            self.episode[ids] += self._started[ids]
+        else:
+            self._restart_streams(ids, np.asarray(episodes, dtype=np.int64).reshape(-1))
         self._started[ids] = True
         self._start_episodes(ids)
         self._perceive(_mask(ids, self.num_envs), fresh=True)
         return self._observation
+
+    def _restart_streams(self, ids: np.ndarray, episodes: np.ndarray) -> None:
+        """Give sims ``ids`` the identity of global sims ``episodes`` at their first episode (see :meth:`reset`)."""
+        if episodes.shape != ids.shape or (episodes < 0).any():
+            raise ValueError(f"MaritimeEnv.reset: episodes must be {len(ids)} integers >= 0, one per sim of ids, "
+                             f"got {episodes.tolist()!r}")
+        # One id array keys every stream: the world, its current, weather and sensors, and the traffic hold it.
+        self.sim_ids[ids] = episodes
+        self.episode[ids] = self._episode_base[ids] = episodes
+        self.world.episode[ids] = 0  # domain-randomisation counter, as after construction
+        self.world.sensors._draws[ids] = 0  # sensor-noise counter, as after construction
+        self.traffic.behavior.episode[ids] = 0  # traffic-draw counter, as after construction
+        # The current's and the gusts' step counters are shared by all sims; tasks keep both off (default
+        # CurrentConfig and WeatherConfig), so no draw of theirs enters an episode.
 
     def _start_episodes(self, ids: np.ndarray) -> None:
         world, config = self.world, self.config
@@ -144,13 +185,16 @@ class MaritimeEnv:
             world.current.mean_speed[i] = scenario.current.speed
             world.current.mean_direction[i] = np.deg2rad(scenario.current.direction_deg)
             lo, hi = scenario.sensors.latency
-            u = rng.uniform(rng.stream_key(self.seed, "scenario-latency"), self.sim_ids[i:i + 1], self.episode[i])[0]
+            u = rng.uniform(rng.stream_key(self.seed, "scenario-latency"), self.sim_ids[i:i + 1],
+                            self.episode[i] - self._episode_base[i])[0]
             world.sensors.latency[i] = lo + (hi - lo) * u
             world.sensors.noise_scale[i] = scenario.sensors.sigma_position / 0.1 if scenario.sensors.sigma_position else 0.0
             self._base_current[0][i] = world.current.mean_speed[i]
             self._base_current[1][i] = world.current.mean_direction[i]
-        self.traffic.reset(ids, world=world, archetype=scene.archetype, aggressiveness=scene.aggressiveness,
-                           course=scene.course, speed=scene.speed)
+        routes = [[None] + [v.route for v in s.traffic[:config.max_traffic]] for s in new]
+        charts = [chart_field(s.static_map, s.planner.resolution) for s in new]
+        self.traffic.reset(ids, world=world, routes=routes, charts=charts, archetype=scene.archetype,
+                           aggressiveness=scene.aggressiveness, course=scene.course, speed=scene.speed)
         self.traffic.autopilot.reset(ids, length=hull.length[ids])
         mask = _mask(ids, self.num_envs)
         self.ego_tracker.reset(mask)
@@ -161,7 +205,9 @@ class MaritimeEnv:
         self._min_distance[ids] = np.inf
         self._path_length[ids] = 0.0
         self._judged[ids] = self._passed[ids] = 0
-        self._swerved[ids] = False
+        self._swerved[ids] = self._grounded[ids] = False
+        for i in ids:
+            self.traffic_events[i] = []
         for values in self._counts.values():
             values[ids] = 0.0
         distance = self._waypoint_distance(world.eta()[:, 0, :2])
@@ -176,6 +222,9 @@ class MaritimeEnv:
              counts: dict[str, np.ndarray] | None = None) -> StepResult:
         """Advance every sim one control step with the ego actions ``action`` (B, 2) = [δ, τ] ∈ [-1, 1].
 
+        An action of another shape, non-finite or outside [-1, 1] raises a ValueError (nothing is clipped here; the
+        RL adapters in :mod:`usv_mj.envs` clip and count).
+
         Args:
           action: the applied ego actions.
           proposal: the policy's actions before a safety shield (recorded only).
@@ -183,11 +232,14 @@ class MaritimeEnv:
           abort: (B,) bool: end these sims' episodes as "aborted" (Algorithm 2's MISSION ABORTED).
           counts: per-step counts (B,) by name (e.g. shield interventions), summed per episode into its metrics.
         """
-        action = np.asarray(action, dtype=float).reshape(self.num_envs, 2)
-        if not np.isfinite(action).all():
-            env = int(np.argwhere(~np.isfinite(action))[0, 0])
-            raise ValueError(f"MaritimeEnv.step: the action of env {env} is NaN or inf; expected [delta, tau] in [-1, 1]")
-        action = np.clip(action, -1.0, 1.0)
+        action = np.asarray(action, dtype=float)
+        if action.shape != (self.num_envs, 2):
+            raise ValueError(f"MaritimeEnv.step: action must have shape (B, 2) = ({self.num_envs}, 2), got "
+                             f"{action.shape}")
+        if not (action.min() >= -1.0 and action.max() <= 1.0):  # refused, not clipped; NaN fails too
+            env, k = np.argwhere(~((action >= -1.0) & (action <= 1.0)))[0]
+            raise ValueError(f"MaritimeEnv.step: action[{env}, {k}] = {float(action[env, k]):g} is outside [-1, 1] "
+                             f"(actions are [delta, tau])")
         world, scene = self.world, self.scene
         t = world.time
         self._apply_events(t)
@@ -197,6 +249,7 @@ class MaritimeEnv:
         world.step(action=actions)
         eta, nu, velocity = world.eta(), world.nu(), world.ground_velocity()
         t = world.time
+        self._ground_traffic(eta, t)
 
         # Waypoints, collisions and goal on the true state.
         ego = eta[:, 0]
@@ -268,22 +321,31 @@ class MaritimeEnv:
                                                scene.beam[sim, slot + 1])
         circle = circle_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.circles,
                                   scene.circle_valid)
-        polygon, _ = polygon_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0], scene.polygons,
-                                       scene.polygon_counts, (scene.polygon_centre, scene.polygon_radius),
-                                       reach=self.config.reward.d_warn)
+        polygon, _ = hull_polygon_clearance(ego[:, :2], ego[:, 2], scene.length[:, 0], scene.beam[:, 0],
+                                            scene.polygons, scene.polygon_counts,
+                                            (scene.polygon_centre, scene.polygon_radius),
+                                            reach=self.config.reward.d_warn)
         obstacle_gap = np.minimum(circle.min(axis=1, initial=np.inf), polygon.min(axis=1, initial=np.inf))
         collided = (overlap & active).any(axis=1) | (obstacle_gap < 0.0)
         return vessel_gap, obstacle_gap, collided
 
+    def _ground_traffic(self, eta: np.ndarray, t: np.ndarray) -> None:
+        """Traffic vessels whose hull is on land or an obstacle run aground: an event, and their propulsion stops."""
+        live = self.scene.active & ~self._grounded
+        live[:, 0] = False
+        hit = traffic_groundings(self.traffic.chart, self.scene, eta, live)
+        if hit.any():  # rare: the traffic's course guard keeps vessels off the chart
+            self._grounded |= hit
+            self.traffic.stop(hit)
+            for i, j in np.argwhere(hit):
+                self.traffic_events[i].append({"kind": "traffic_grounding", "t": float(t[i]), "vessel": int(j),
+                                               "position": eta[i, j, :2].tolist()})
+
     def _apply_events(self, t: np.ndarray) -> None:
         scene, world = self.scene, self.world
         swerve = (t[:, None] >= scene.swerve_time) & ~self._swerved & scene.active
-        if swerve.any():
-            for i, j in np.argwhere(swerve):  # rare, one-off events
-                archetype = self.traffic.behavior.archetype[i].copy()
-                speed = self.traffic.behavior.speed[i].copy()
-                archetype[j], speed[j] = Archetype.ADVERSARIAL, scene.swerve_speed[i, j]
-                self.traffic.behavior.set_route([i], archetype=archetype[None], speed=speed[None])
+        if swerve.any():  # usv_mj.traffic.hostile: hold the collision heading of this moment, then the route
+            self.traffic.behavior.swerve(swerve, scene.swerve_speed)
             self._swerved |= swerve
         in_surge = (t >= scene.surge[:, 0]) & (t < scene.surge[:, 1])
         base_speed, base_direction = self._base_current
@@ -358,6 +420,7 @@ class MaritimeEnv:
                 "ccr": float(self._passed[i] / self._judged[i]) if self._judged[i] else None,
                 "domain": {k: np.asarray(v[i]).tolist() for k, v in self.world.domain.items()},
                 "steps": int(round(self.world.time[i] / self.dt)),
+                "traffic_groundings": int(self._grounded[i].sum()),
                 **{name: float(values[i]) for name, values in self._counts.items()},
             }
             episodes.append(info)

@@ -17,7 +17,9 @@ Arrays (T recorded control steps, V vessel slots with slot 0 the ego, N TRG enti
 * ``waypoints`` (M, 2) and ``waypoint_index`` (T,) int; ``circles`` (C, 3) [north, east, radius].
 
 ``meta`` (JSON): vessel class names, lengths and beams per slot, polygons (lists of [north, east]), map size,
-the scenario (its dict), the episode's domain draws, seeds, metrics and the outcome.
+the scenario (its dict), the episode's domain draws, seeds, metrics and the outcome, and ``events``: what happened
+to the traffic, e.g. ``{"kind": "traffic_grounding", "t": s, "vessel": slot, "position": [north, east]}`` for a
+traffic vessel that ran aground (it stops; the metrics count them as ``traffic_groundings``).
 """
 
 from __future__ import annotations

@@ -1,16 +1,17 @@
-"""Batched planar geometry of the task layer: hull footprints, clearances and collisions.
+"""Batched hull-footprint geometry of the task layer: clearances and collisions of hull rectangles.
 
 A hull footprint is its oriented rectangle (length L along the heading, beam B across), centred on the body
 origin. Static obstacles are circles (north, east, radius) and polygons (land, coastlines) padded into
 arrays of shape (B, P, K, 2) with a vertex count per polygon. All positions [north, east] m, headings rad
-clockwise from north.
+clockwise from north. A *clearance* is a hull's signed gap (m, negative when overlapping); the point-to-polygon
+distances it is built from are primitives of :mod:`usv_mj.geometry`.
 
-Compiled (:mod:`usv_mj.jit`): the point-to-polygon distance (:func:`polygon_distance`), the hull-to-polygon
-clearance (:func:`polygon_clearance`) and the hull-to-circle clearance (:func:`circle_clearance`) are kernels
-over every (sim, probe, obstacle), since a vectorised form needs ``(B, Q, P, K)`` temporaries each step. The
-polygon kernels loop over each polygon's real edges only, so padding costs nothing. Each sim is computed from
-its own data only, so sim ``k`` of a batch equals its one-sim result bit for bit. The footprint helpers and the
-separating-axis test (rare: only hulls already within reach) stay numpy.
+Compiled (:mod:`usv_mj.jit`): the hull-to-polygon clearance (:func:`hull_polygon_clearance`) and the
+hull-to-circle clearance (:func:`circle_clearance`) are kernels over every (sim, obstacle), since a vectorised
+form needs ``(B, Q, P, K)`` temporaries each step. The polygon kernel loops over each polygon's real edges only,
+so padding costs nothing. Each sim is computed from its own data only, so sim ``k`` of a batch equals its
+one-sim result bit for bit. The footprint helpers and the separating-axis test (rare: only hulls already within
+reach) stay numpy.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from usv_mj.geometry import is_nearer, ray_crosses, segment_point
 from usv_mj.jit import njit
 
 
@@ -31,13 +33,6 @@ def _per_sim(value, batch: int) -> np.ndarray:
     """A per-sim float64 array (batch,), broadcasting a scalar only where needed (np.broadcast_to is slow)."""
     value = _f64(value)
     return value if value.shape == (batch,) else _f64(np.broadcast_to(value, (batch,)))
-
-
-def to_body(offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """[ahead, starboard] components (m) of NED offsets (..., 2) in the body frame of ``heading`` (...,)."""
-    c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
-    north, east = offset[..., 0:1], offset[..., 1:2]
-    return np.concatenate([c * north + s * east, -s * north + c * east], axis=-1)
 
 
 def footprint_corners(position: np.ndarray, heading: np.ndarray, length: np.ndarray, beam: np.ndarray) -> np.ndarray:
@@ -54,7 +49,8 @@ def footprint_corners(position: np.ndarray, heading: np.ndarray, length: np.ndar
 def circle_clearance(position, heading, length, beam, circles, valid) -> np.ndarray:
     """Distance (m) from each hull rectangle (B,) to each circle's surface (B, C); negative when overlapping.
 
-    Exact: the circle centre is expressed in the body frame (:func:`to_body`) and clamped to the rectangle.
+    Exact: the circle centre is expressed in the body frame (:func:`usv_mj.geometry.ned_to_body`) and clamped
+    to the rectangle.
     Invalid circles get +inf.
     """
     b, heading, circles = len(position), np.asarray(heading, np.float64), _f64(circles)
@@ -131,90 +127,8 @@ def bounding_circles(vertices: np.ndarray, counts: np.ndarray) -> tuple[np.ndarr
     return centre, np.where(counts > 0, radius, -1.0)
 
 
-def polygon_distance(points: np.ndarray, vertices: np.ndarray, counts: np.ndarray,
-                     candidate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance (m, negative inside) and nearest boundary point of points (B, Q, 2) to polygons.
-
-    Args:
-      points: (B, Q, 2).
-      vertices: (B, P, K, 2) padded vertices; counts: (B, P) vertex counts (0: empty slot).
-      candidate: (B, P) which (sim, polygon) pairs to compute (default: every non-empty slot); the others
-        get +inf, so a caller can skip polygons that a bounding-circle test already puts out of reach.
-
-    Returns:
-      distance (B, Q, P) and nearest points (B, Q, P, 2) (zeros where not computed).
-    """
-    points, vertices, counts = _f64(points), _f64(vertices), np.ascontiguousarray(counts, np.int64)
-    b, q, p = points.shape[0], points.shape[1], vertices.shape[1]
-    candidate = np.ones((b, p), bool) if candidate is None else np.ascontiguousarray(candidate, bool)
-    distance, nearest = np.empty((b, q, p)), np.empty((b, q, p, 2))
-    _polygon_distance_kernel(points, vertices, counts, candidate, distance, nearest)
-    return distance, nearest
-
-
-@njit
-def _edge_point(north, east, n0, e0, seg_n, seg_e, length2):
-    """Squared distance (m^2) from a point to the edge from (n0, e0) along (seg_n, seg_e) (``length2`` its
-    squared length), and the edge point nearest to it: the projection clamped to the edge."""
-    along = (north - n0) * seg_n + (east - e0) * seg_e
-    # clip(along / length2, 0, 1) (length2 = 0 gives along = 0), dividing only when the projection is inside
-    t = 0.0 if along <= 0.0 else (1.0 if along >= length2 else along / length2)
-    q_n, q_e = n0 + t * seg_n, e0 + t * seg_e
-    d_n, d_e = north - q_n, east - q_e
-    return d_n * d_n + d_e * d_e, q_n, q_e
-
-
-@njit
-def _crosses(north, east, n0, e0, n1, e1) -> bool:
-    """Whether the ray from the point along +east crosses the edge (n0, e0)-(n1, e1) (ray casting)."""
-    return (n0 > north) != (n1 > north) and east < e0 + (north - n0) * (e1 - e0) / (n1 - n0)
-
-
-@njit
-def _is_nearer(d2, best, first) -> bool:
-    """Whether an edge at squared distance ``d2`` replaces the best so far (``np.argmin``: first minimum, or first
-    NaN). Squares compare like distances (sqrt is monotonic), so one root is taken at the end."""
-    return first or d2 < best or (d2 != d2 and best == best)
-
-
-@njit
-def point_polygon(north: float, east: float, vertices: np.ndarray, count: int) -> tuple[float, float, float]:
-    """Signed distance (m, negative inside) from a point to one polygon's boundary, and the nearest boundary point.
-
-    ``vertices`` (K, 2) of which the first ``count`` (>= 1) are real; the closing edge goes back to vertex 0.
-    The nearest point is that of the nearest edge (the first on ties); inside is an odd number of crossings.
-    """
-    best, near_n, near_e, crossings = math.inf, 0.0, 0.0, 0
-    for k in range(count):
-        n0, e0 = vertices[k, 0], vertices[k, 1]
-        following = k + 1 if k + 1 < count else 0
-        n1, e1 = vertices[following, 0], vertices[following, 1]
-        seg_n, seg_e = n1 - n0, e1 - e0
-        d2, q_n, q_e = _edge_point(north, east, n0, e0, seg_n, seg_e, seg_n * seg_n + seg_e * seg_e)
-        if _is_nearer(d2, best, k == 0):
-            best, near_n, near_e = d2, q_n, q_e
-        if _crosses(north, east, n0, e0, n1, e1):
-            crossings += 1
-    root = math.sqrt(best)
-    return (-root if crossings % 2 == 1 else root), near_n, near_e
-
-
-@njit
-def _polygon_distance_kernel(points, vertices, counts, candidate, distance, nearest):
-    """:func:`point_polygon` of every (sim, point, polygon); +inf and (0, 0) where not a non-empty candidate."""
-    for b in range(points.shape[0]):
-        for j in range(vertices.shape[1]):
-            compute = candidate[b, j] and counts[b, j] > 0
-            for i in range(points.shape[1]):
-                if compute:
-                    distance[b, i, j], nearest[b, i, j, 0], nearest[b, i, j, 1] = point_polygon(
-                        points[b, i, 0], points[b, i, 1], vertices[b, j], counts[b, j])
-                else:
-                    distance[b, i, j], nearest[b, i, j, 0], nearest[b, i, j, 1] = math.inf, 0.0, 0.0
-
-
-def polygon_clearance(position, heading, length, beam, vertices, counts, bounds=None,
-                      reach: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def hull_polygon_clearance(position, heading, length, beam, vertices, counts, bounds=None,
+                           reach: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Clearance (m) of hull rectangles (B,) to polygons (B, P): the smallest signed distance of the hull's
     centre and corners to each polygon (a hull corner inside the polygon gives a negative clearance), and the
     boundary point nearest to the hull centre (B, P, 2).
@@ -238,9 +152,10 @@ def polygon_clearance(position, heading, length, beam, vertices, counts, bounds=
 @njit
 def _polygon_clearance_kernel(position, cos, sin, length, beam, vertices, counts, bounded, centre, radius, reach,
                               clearance, nearest):
-    """Per (sim, polygon): the bounding-circle test (if ``bounded``), then :func:`point_polygon` of the hull
-    centre and its four corners (as :func:`footprint_corners`) in one pass over the edges; writes the smallest
-    signed distance (``np.min`` semantics: NaN propagates) and the centre's nearest point."""
+    """Per (sim, polygon): the bounding-circle test (if ``bounded``), then
+    :func:`usv_mj.geometry.polygon_signed_distance` of the hull centre and its four corners (as
+    :func:`footprint_corners`) in one pass over the edges; writes the smallest signed distance (``np.min``
+    semantics: NaN propagates) and the centre's nearest point."""
     signs = ((0.0, 0.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))  # centre, then the corners
     probe_n, probe_e, best, near_n, near_e = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
     crossings = np.empty(5, np.int64)
@@ -264,10 +179,10 @@ def _polygon_clearance_kernel(position, cos, sin, length, beam, vertices, counts
                 seg_n, seg_e = n1 - n0, e1 - e0
                 length2 = seg_n * seg_n + seg_e * seg_e
                 for i in range(5):
-                    d2, q_n, q_e = _edge_point(probe_n[i], probe_e[i], n0, e0, seg_n, seg_e, length2)
-                    if _is_nearer(d2, best[i], k == 0):
+                    d2, q_n, q_e = segment_point(probe_n[i], probe_e[i], n0, e0, seg_n, seg_e, length2)
+                    if is_nearer(d2, best[i], k == 0):
                         best[i], near_n[i], near_e[i] = d2, q_n, q_e
-                    if _crosses(probe_n[i], probe_e[i], n0, e0, n1, e1):
+                    if ray_crosses(probe_n[i], probe_e[i], n0, e0, n1, e1):
                         crossings[i] += 1
             lowest = 0.0
             for i in range(5):

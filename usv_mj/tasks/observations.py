@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS
+from usv_mj.geometry import RELATIVE_SPEED_EPS, cpa_pair
 from usv_mj.jit import njit
 from usv_mj.sim.randomization import RandomizationConfig
 from usv_mj.traffic import hull_max_speed
@@ -129,11 +129,8 @@ def _entities(ego_eta, ego_velocity, vessel_eta, vessel_velocity, obstacle_centr
             out[b, k, 2], out[b, k, 3] = (c * w_n + s * w_e) / top_speed[b], (-s * w_n + c * w_e) / top_speed[b]
             out[b, k, 4] = size / 100.0
             out[b, k, 5 + kind] = 1.0
-            ww = w_n * w_n + w_e * w_e
-            tcpa = -(r_n * w_n + r_e * w_e) / ww if ww >= RELATIVE_SPEED_EPS * RELATIVE_SPEED_EPS else math.inf
-            t = tcpa if ww >= RELATIVE_SPEED_EPS * RELATIVE_SPEED_EPS else 0.0
-            d_n, d_e = r_n + w_n * t, r_e + w_e * t
-            dcpa = max(math.sqrt(d_n * d_n + d_e * d_e) - radius, 0.0)
+            tcpa, dcpa = cpa_pair(r_n, r_e, w_n, w_e, RELATIVE_SPEED_EPS)
+            dcpa = max(dcpa - radius, 0.0)
             if k > 0:
                 out[b, k, 8] = min(max(tcpa / 120.0, -1.0), 1.0) if 0.0 < tcpa < math.inf else 1.0
             out[b, k, 9] = min(dcpa / 1000.0, 1.0)

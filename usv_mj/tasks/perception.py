@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
+from usv_mj.geometry import ground_velocity, polygon_signed_distance
 from usv_mj.jit import njit
-from usv_mj.tasks.geometry import point_polygon  # inlined: numba's cache does not see its edits
 
 
 @dataclasses.dataclass
@@ -40,12 +40,6 @@ class Perception:
     def vessel_velocity(self) -> np.ndarray:
         """Traffic velocities over ground NED (m/s), (B, T, 2)."""
         return ground_velocity(self.vessel_eta, self.vessel_nu)
-
-
-def ground_velocity(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """NED velocity from pose and body velocity: R(psi) [u, v] (Fossen eq. 2.x), (..., 2)."""
-    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
-    return np.stack([c * nu[..., 0] - s * nu[..., 1], s * nu[..., 0] + c * nu[..., 1]], axis=-1)
 
 
 def nearest_obstacles(position: np.ndarray, scene, slots: int, max_range: float):
@@ -90,7 +84,7 @@ def _nearest_kernel(position, circles, circle_valid, polygons, counts, polygon_c
                 k = m - n_c
                 d_n, d_e = polygon_centre[b, k, 0] - p_n, polygon_centre[b, k, 1] - p_e
                 if counts[b, k] > 0 and math.sqrt(d_n * d_n + d_e * d_e) - polygon_radius[b, k] <= max_range:
-                    g, c_n, c_e = point_polygon(p_n, p_e, polygons[b, k], counts[b, k])
+                    g, c_n, c_e = polygon_signed_distance(p_n, p_e, polygons[b, k], counts[b, k])
             at = filled
             while at > 0 and _after(gap[b, at - 1], g):
                 at -= 1

@@ -58,7 +58,8 @@ class EpisodeBuffer:
                   "beams": scene.beam[i].tolist(),
                   "polygons": [list(map(list, p)) for p in scenario.static_map.polygons + scenario.static_map.coastlines],
                   "map_size": list(scenario.static_map.size), "scenario": scenario.to_dict(), "metrics": info,
-                  "outcome": info["outcome"], "task": env.config.name, "seed": env.seed},
+                  "outcome": info["outcome"], "task": env.config.name, "seed": env.seed,
+                  "events": list(env.traffic_events[i])},
         )
         self.clear()
         return record

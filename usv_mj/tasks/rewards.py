@@ -13,7 +13,7 @@ ours (each bounded to about [-1, 1] per step, so the weights keep the meaning Ta
 * colregs: for each ego encounter, the yaw rate's sign judged by the rule: give-way (head-on, crossing give-way)
   rewards a starboard turn and penalises a port turn, clip(r / r_ref, -1, 1); stand-on penalises any port turn,
   -clip(-r / r_ref, 0, 1); overtaking penalises closing within D_warn (Rule 13). Averaged over the encounters.
-* smooth: -(||a_t - a_{t-1}||^2 + C2 ||a_t||^2) / 4, so a full reversal of both commands costs -1.
+* smooth: -(||a_t - a_{t-1}||^2 + C2 ||a_t||^2) / 4, so reversing one command from -1 to +1 costs -1.
 
 Every term is also returned separately so it can be logged (``Episode_Reward/<name>``).
 """
@@ -26,6 +26,7 @@ import numpy as np
 
 from usv_mj.colregs import Encounter
 from usv_mj.jit import njit
+from usv_mj.validation import check_range
 
 _HEAD_ON, _CROSSING_GIVE_WAY, _CROSSING_STAND_ON, _OVERTAKING = (
     int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.CROSSING_STAND_ON),
@@ -51,17 +52,14 @@ class RewardConfig:
     """Yaw rate (deg/s) that earns the full COLREGs term."""
 
     def __post_init__(self) -> None:
+        owner, inf = "RewardConfig", np.inf
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not np.isfinite(value):
-                raise ValueError(f"RewardConfig.{field.name} = {value!r} must be finite")
+            check_range(owner, field.name, getattr(self, field.name), -inf, inf)
         for name in ("w_progress", "w_safety", "w_colregs", "w_smooth", "c_progress", "c_control"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"RewardConfig.{name} = {getattr(self, name)!r} must be >= 0")
-        if not 0 < self.d_safe < self.d_warn:
-            raise ValueError(f"RewardConfig needs 0 < d_safe ({self.d_safe}) < d_warn ({self.d_warn}) m")
-        if self.yaw_rate_ref_deg <= 0:
-            raise ValueError("RewardConfig.yaw_rate_ref_deg must be > 0")
+            check_range(owner, name, getattr(self, name), 0, inf)
+        check_range(owner, "d_safe", self.d_safe, 0, inf, low_open=True, unit="m")
+        check_range(owner, "d_warn", self.d_warn, self.d_safe, inf, low_open=True, unit="m")
+        check_range(owner, "yaw_rate_ref_deg", self.yaw_rate_ref_deg, 0, inf, low_open=True, unit="deg/s")
 
 
 def progress(distance_before: np.ndarray, distance_after: np.ndarray, max_speed: np.ndarray, dt: float,

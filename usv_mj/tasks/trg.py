@@ -43,9 +43,9 @@ from typing import NamedTuple
 import numpy as np
 
 from usv_mj.colregs import CONVERSE_ENCOUNTER, ColregsConfig, classify_encounter
-from usv_mj.colregs.config import check_range
-from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS, cpa_pair  # inlined: numba's cache does not see its edits
+from usv_mj.geometry import RELATIVE_SPEED_EPS, cpa_pair
 from usv_mj.jit import njit
+from usv_mj.validation import check_bool, check_range
 
 
 class EdgeKind(enum.IntFlag):
@@ -96,8 +96,7 @@ class TRGConfig:
     def __post_init__(self) -> None:
         for name in ("tcpa_threshold_s", "dcpa_threshold_m", "perception_radius_m"):
             check_range("TRGConfig", name, getattr(self, name), 0, math.inf, low_open=True, high_open=True)
-        if not isinstance(self.traffic_obstacle_edges, bool):
-            raise ValueError(f"TRGConfig.traffic_obstacle_edges must be a bool, got {self.traffic_obstacle_edges!r}")
+        check_bool("TRGConfig", "traffic_obstacle_edges", self.traffic_obstacle_edges)
         if not isinstance(self.colregs, ColregsConfig):
             raise ValueError(f"TRGConfig.colregs must be a ColregsConfig, got {type(self.colregs).__name__}")
 

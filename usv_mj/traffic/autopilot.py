@@ -53,10 +53,9 @@ import math
 
 import numpy as np
 
-from usv_mj.colregs.config import check_range
-from usv_mj.frames import wrap_pi
+from usv_mj.geometry import wrap_angle, wrap_pi
 from usv_mj.jit import njit
-from usv_mj.traffic.geometry import wrap_angle
+from usv_mj.validation import check_bool, check_range
 
 #: Reference length of the gains (m): the Otter, whose Froude time scale sqrt(L / L_ref) is 1.
 REFERENCE_LENGTH = 2.0
@@ -93,9 +92,7 @@ class AutopilotConfig:
         check_range("AutopilotConfig", "speed_kp", self.speed_kp, 0, 20)
         check_range("AutopilotConfig", "speed_ki", self.speed_ki, 0, 10, unit="1/s")
         check_range("AutopilotConfig", "cog_min_speed_fraction", self.cog_min_speed_fraction, 0, 1)
-        if not isinstance(self.track_course_over_ground, bool):
-            raise ValueError(f"AutopilotConfig.track_course_over_ground must be a bool, got "
-                             f"{self.track_course_over_ground!r}")
+        check_bool("AutopilotConfig", "track_course_over_ground", self.track_course_over_ground)
 
 
 def hull_max_speed(hull) -> np.ndarray:

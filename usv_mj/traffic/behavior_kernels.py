@@ -1,7 +1,7 @@
 """Compiled kernels of :mod:`usv_mj.traffic.behaviors`: the give-way alteration search and the erratic walk.
 
-Each kernel is the element-by-element form of the numpy code it replaced (kept in
-tests/reference_task_layer.py), looping over the vessels in compiled code (conventions: :mod:`usv_mj.jit`).
+Each kernel loops over the vessels in compiled code (conventions: :mod:`usv_mj.jit`); their behaviour is tested
+on hand-built encounters in tests/test_traffic.py.
 Positions [north, east] (m), velocities [v_north, v_east] (m/s), courses rad clockwise from north.
 """
 
@@ -12,9 +12,8 @@ import math
 import numpy as np
 
 from usv_mj.colregs import Encounter
-from usv_mj.colregs.geometry import RELATIVE_SPEED_EPS
+from usv_mj.geometry import RELATIVE_SPEED_EPS, cpa_pair, wrap_angle
 from usv_mj.jit import njit
-from usv_mj.traffic.geometry import wrap_angle
 
 _HEAD_ON, _CROSSING_GIVE_WAY = int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY)
 
@@ -49,14 +48,13 @@ def give_way_alteration(eta, velocity, ego, encounter, course, speed, give_way, 
                 h_n = cos_c * cos_a[k] - sin_c * sin_a[k]  # [cos χ, sin χ] by the angle-sum identities
                 h_e = sin_c * cos_a[k] + cos_c * sin_a[k]
                 w_n, w_e = ego_n - speed[b, j] * h_n, ego_e - speed[b, j] * h_e  # relative velocity
-                ww = w_n * w_n + w_e * w_e
-                tcpa = -(r_n * w_n + r_e * w_e) / ww if ww >= RELATIVE_SPEED_EPS * RELATIVE_SPEED_EPS else math.inf
+                tcpa, dcpa = cpa_pair(r_n, r_e, w_n, w_e, RELATIVE_SPEED_EPS)
                 if not (tcpa > 0.0 and tcpa < math.inf):  # the CPA is not ahead
                     first = k
                     break
-                c_n, c_e = r_n + w_n * tcpa, r_e + w_e * tcpa  # own -> ego at the CPA
-                if math.sqrt(c_n * c_n + c_e * c_e) < passing_distance:
+                if dcpa < passing_distance:
                     continue
+                c_n, c_e = r_n + w_n * tcpa, r_e + w_e * tcpa  # own -> ego at the CPA
                 if encounter[b, j] == _HEAD_ON:
                     side = h_n * c_e - h_e * c_n < 0.0  # ego to port
                 elif encounter[b, j] == _CROSSING_GIVE_WAY:

@@ -27,8 +27,12 @@ probability (Table 4: Beta(2, 5), :func:`sample_aggressiveness`). Each control s
   ``erratic_mean_interval_s``, 30 s by default): the course offset from the route takes a random walk by
   ±U(15°, 60°) per event, and the speed is set to the route speed times 1 + U(-0.3, 0.3) (defaults; never
   above the top speed).
-* **adversarial**: ignores COLREGs and steers onto a collision course with the ego: the intercept point of a
-  constant-velocity prediction of the ego (:func:`intercept_course`) at its top (or route) speed.
+* **adversarial**: ignores COLREGs (never gives way, never slows for the ego) and, once a risk of collision with
+  the ego arises, closes on it for a bounded time at its route speed, then resumes its route
+  (:mod:`usv_mj.traffic.hostile`, which also runs the sudden swerve of :meth:`TrafficBehavior.swerve`).
+* **pursuer**: the relentless stress-test intruder: steers onto a collision course with the ego for the whole
+  episode, re-aimed every step at the intercept point of a constant-velocity prediction of the ego
+  (:func:`intercept_course`) at its top (or route) speed. A faster pursuer cannot be escaped by any controller.
 
 Traffic vessels do not give way to each other: COLREGs are played out with the ego only (each traffic
 vessel's tracker sees just the ego), as the paper's scenarios concern the ego's encounters. The ego's own slot
@@ -44,10 +48,11 @@ import numpy as np
 
 from usv_mj.sim import rng
 from usv_mj.colregs import ColregsConfig, Encounter, EncounterTracker, true_bearing
-from usv_mj.colregs.config import check_range
-from usv_mj.frames import wrap_pi
+from usv_mj.geometry import ground_velocity, wrap_pi
 from usv_mj.traffic.behavior_kernels import erratic_walk, finish_commands, give_way_alteration
-from usv_mj.traffic.geometry import ground_velocity, intercept_kernel
+from usv_mj.traffic.geometry import intercept_kernel
+from usv_mj.traffic.hostile import HostileManoeuvres
+from usv_mj.validation import check_choice, check_interval, check_range
 
 
 class Archetype(enum.IntEnum):
@@ -57,10 +62,11 @@ class Archetype(enum.IntEnum):
     AGGRESSIVE = 1
     ERRATIC = 2
     ADVERSARIAL = 3
+    PURSUER = 4
 
 
 # The codes as plain ints: numpy compares arrays with IntEnum members through a slow object path.
-_COMPLIANT, _AGGRESSIVE, _ERRATIC, _ADVERSARIAL = (int(a) for a in Archetype)
+_COMPLIANT, _AGGRESSIVE, _ERRATIC, _ADVERSARIAL, _PURSUER = (int(a) for a in Archetype)
 _NONE = int(Encounter.NONE)
 #: Lower-case names indexed by code: ``ARCHETYPE_NAMES[2] == "erratic"``.
 ARCHETYPE_NAMES: tuple[str, ...] = tuple(a.name.lower() for a in Archetype)
@@ -69,7 +75,7 @@ GIVE_WAY: tuple[int, ...] = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE
 #: Encounter codes in which the traffic vessel is the stand-on vessel (Rule 17).
 STAND_ON: tuple[int, ...] = (int(Encounter.CROSSING_STAND_ON), int(Encounter.OVERTAKEN))
 VIOLATIONS = ("hold", "toward")
-ADVERSARIAL_SPEEDS = ("max", "nominal")
+PURSUER_SPEEDS = ("max", "nominal")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,11 +104,23 @@ class BehaviorConfig:
     """Range of the size of an erratic course change (deg), drawn uniformly, sign random. 0 <= low <= high <= 180."""
     erratic_speed_change: float = 0.3
     """An erratic speed is the route speed times 1 + U(-this, this). Allowed [0, 1)."""
-    adversarial_speed: str = "max"
-    """Speed of an adversarial vessel: "max" (its top speed) or "nominal" (its route speed)."""
-    adversarial_max_lead_s: float = 120.0
-    """Longest prediction horizon of the intercept (s); also its fallback when no intercept exists.
-    Allowed (0, 3600]."""
+    adversarial_close_s: float = 60.0
+    """Longest closing of an adversarial vessel (s); it ends earlier once the closest approach has passed. The
+    default is the 60 s TCPA spawning threshold of Table 4: hostile for at most one encounter. Allowed (0, 3600]."""
+    adversarial_commit_s: float = 20.0
+    """An adversarial vessel re-aims at the ego while its intercept is more than this ahead (s) and holds its
+    heading from then on (the final approach is straight). Allowed [0, 3600]."""
+    adversarial_speed_factor: float = 1.0
+    """An adversarial vessel closes at its route speed times this (> 1: it speeds up instead of slowing down),
+    capped at its top speed. Allowed [0.1, 3]."""
+    swerve_hold_s: float = 30.0
+    """Longest time a swerving vessel holds its collision heading (s); it ends earlier once the closest approach
+    has passed. Allowed (0, 3600]."""
+    pursuer_speed: str = "max"
+    """Speed of a pursuer: "max" (its top speed) or "nominal" (its route speed)."""
+    intercept_max_lead_s: float = 120.0
+    """Longest prediction horizon of an intercept course (s; pursuer, adversarial, swerve); also its fallback when
+    no intercept exists. Allowed (0, 3600]."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.colregs, ColregsConfig):
@@ -119,15 +137,14 @@ class BehaviorConfig:
         check_range("BehaviorConfig", "erratic_mean_interval_s", self.erratic_mean_interval_s, 0, 3600,
                     low_open=True, unit="s")
         check_range("BehaviorConfig", "erratic_speed_change", self.erratic_speed_change, 0, 1, high_open=True)
-        check_range("BehaviorConfig", "adversarial_max_lead_s", self.adversarial_max_lead_s, 0, 3600,
-                    low_open=True, unit="s")
-        low, high = self.erratic_course_change_deg
-        if not (np.isfinite([low, high]).all() and 0.0 <= low <= high <= 180.0):
-            raise ValueError(f"BehaviorConfig.erratic_course_change_deg = {self.erratic_course_change_deg!r} "
-                             f"must satisfy 0 <= low <= high <= 180 deg")
-        for name, allowed in (("violation", VIOLATIONS), ("adversarial_speed", ADVERSARIAL_SPEEDS)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"BehaviorConfig.{name} = {getattr(self, name)!r} is not one of {allowed}")
+        for name in ("adversarial_close_s", "swerve_hold_s", "intercept_max_lead_s"):
+            check_range("BehaviorConfig", name, getattr(self, name), 0, 3600, low_open=True, unit="s")
+        check_range("BehaviorConfig", "adversarial_speed_factor", self.adversarial_speed_factor, 0.1, 3.0)
+        check_range("BehaviorConfig", "adversarial_commit_s", self.adversarial_commit_s, 0, 3600, unit="s")
+        check_interval("BehaviorConfig", "erratic_course_change_deg", self.erratic_course_change_deg, 0.0, 180.0,
+                       unit="deg")
+        for name, allowed in (("violation", VIOLATIONS), ("pursuer_speed", PURSUER_SPEEDS)):
+            check_choice("BehaviorConfig", name, getattr(self, name), allowed)
 
     @property
     def alterations(self) -> np.ndarray:
@@ -223,6 +240,8 @@ class TrafficBehavior:
         self.episode = np.zeros(num_sims, np.int64)
         self._steps = np.zeros(num_sims, np.int64)
         self._tracker = EncounterTracker(num_sims, num_vessels, self.config.colregs)  # own: each slot, target: ego
+        self.hostile = HostileManoeuvres(shape, self.config, self.control_dt, self.ego_index)
+        """The adversarial closings and sudden swerves (:mod:`usv_mj.traffic.hostile`)."""
         self.set_route(archetype=archetype, aggressiveness=aggressiveness, course=course, speed=speed)
 
     def set_route(self, ids=None, archetype=None, aggressiveness=None, course=None, speed=None,
@@ -263,6 +282,13 @@ class TrafficBehavior:
         self._steps[rows] = 0
         self.course_offset[rows], self.speed_factor[rows] = 0.0, 1.0
         self._forget_encounters(rows)
+        self.hostile.reset(rows)
+
+    def swerve(self, mask, speed) -> None:
+        """Sudden swerve (:class:`~usv_mj.scenarios.events.SuddenSwerve`) of the slots ``mask`` (B, V) at ``speed``
+        (m/s, (B, V)): from the next :meth:`step` on, the collision heading of that moment, held for at most
+        ``config.swerve_hold_s`` or until the closest approach has passed; then the route again."""
+        self.hostile.swerve(np.asarray(mask, bool) & self.traffic_mask, speed)
 
     def _forget_encounters(self, rows: np.ndarray) -> None:
         """Clear the encounters, alterations and violations of sims ``rows`` (new episode or new archetypes)."""
@@ -305,14 +331,16 @@ class TrafficBehavior:
         erratic = archetype == _ERRATIC
         if erratic.any():
             self._erratic(erratic, course, speed)
-        adversarial = archetype == _ADVERSARIAL
-        if adversarial.any():  # intercept_course, computed for the adversarial slots only
-            pursuit = self.max_speed if self.config.adversarial_speed == "max" else self.speed
+        pursuer = archetype == _PURSUER
+        if pursuer.any():  # intercept_course, computed for the pursuer slots only
+            pursuit = self.max_speed if self.config.pursuer_speed == "max" else self.speed
             ego = self.ego_index
             intercept_kernel(eta, pursuit, np.ascontiguousarray(eta[:, ego, :2]),
-                             np.ascontiguousarray(velocity[:, ego]), float(self.config.adversarial_max_lead_s),
-                             adversarial, course)
-            np.copyto(speed, pursuit, where=adversarial)
+                             np.ascontiguousarray(velocity[:, ego]), float(self.config.intercept_max_lead_s),
+                             pursuer, course)
+            np.copyto(speed, pursuit, where=pursuer)
+        self.hostile.apply(archetype == _ADVERSARIAL, pursuer, eta, velocity, self.speed, self.max_speed, course,
+                           speed)
         self._steps += 1
         finish_commands(self.traffic_mask, eta, np.ascontiguousarray(nu), self.max_speed, course, speed)
         return course, speed

@@ -1,7 +1,8 @@
-"""Vessel geometry the traffic behaviours need: velocity over ground and the collision-course intercept.
+"""The collision-course intercept of the traffic behaviours (the pursuer and the hostile archetypes).
 
 Conventions of :mod:`usv_mj.frames`: positions [north, east] (m), velocities [v_north, v_east] (m/s), courses in
-rad clockwise from north; every function broadcasts over leading batch axes.
+rad clockwise from north; every function broadcasts over leading batch axes. Velocity over ground, the angle wrap
+and the CPA are primitives of :mod:`usv_mj.geometry`.
 """
 
 from __future__ import annotations
@@ -11,34 +12,6 @@ import math
 import numpy as np
 
 from usv_mj.jit import njit
-
-
-@njit
-def wrap_angle(angle: float) -> float:
-    """:func:`usv_mj.frames.wrap_pi` of one angle (rad) in compiled code: to [-pi, pi)."""
-    shifted = angle + math.pi
-    if not 0.0 <= shifted < 2.0 * math.pi:  # in range, the remainder is the value itself: skip its cost
-        shifted %= 2.0 * math.pi
-    return shifted - math.pi
-
-
-def ground_velocity(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """Velocity over ground [v_north, v_east] (m/s) from eta (..., 3) and body nu (..., 3) (eta_dot = R(ψ) nu)."""
-    eta, nu = np.asarray(eta, float), np.asarray(nu, float)
-    shape = np.broadcast_shapes(eta.shape[:-1], nu.shape[:-1])
-    eta, nu = (a if a.shape[:-1] == shape else np.broadcast_to(a, (*shape, a.shape[-1])) for a in (eta, nu))
-    velocity = np.empty((*shape, 2))
-    _ground_velocity(eta.reshape(-1, eta.shape[-1]), nu.reshape(-1, nu.shape[-1]), velocity.reshape(-1, 2))
-    return velocity
-
-
-@njit
-def _ground_velocity(eta, nu, velocity):
-    """R(ψ) [u, v] of n poses (n, 3) and body velocities (n, 3) into ``velocity`` (n, 2)."""
-    for i in range(eta.shape[0]):
-        c, s = math.cos(eta[i, 2]), math.sin(eta[i, 2])
-        velocity[i, 0] = c * nu[i, 0] - s * nu[i, 1]
-        velocity[i, 1] = s * nu[i, 0] + c * nu[i, 1]
 
 
 def intercept_course(p_own: np.ndarray, speed: np.ndarray, p_tgt: np.ndarray, v_tgt: np.ndarray,

@@ -13,12 +13,9 @@ import math
 
 import numpy as np
 
+from usv_mj.validation import check_choice, check_range
+
 RHO_WATER = 1025.0  # kg/m^3, sea water for hydrostatics (Fossen's Otter)
-
-
-def _require(condition: bool, name: str, value, allowed: str) -> None:
-    if not condition:
-        raise ValueError(f"VesselParams.{name} = {value!r} is invalid: must be {allowed}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,22 +91,24 @@ class VesselParams:
     """Lateral projected wind area A_Lw (m^2)."""
 
     def __post_init__(self) -> None:
+        owner, inf = "VesselParams", math.inf
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if isinstance(value, float | int) and not isinstance(value, bool):
-                _require(math.isfinite(value), field.name, value, "a finite number")
-        for name in ("mass", "length", "beam", "inertia_cg", "pontoon_beam", "block_coefficient",
-                     "k_forward", "k_reverse", "n_max", "shaft_time_constant"):
-            _require(getattr(self, name) > 0.0, name, getattr(self, name), "> 0")
+                check_range(owner, field.name, value, -inf, inf, low_open=True, high_open=True)
+        for name in ("mass", "length", "beam", "inertia_cg", "pontoon_beam", "k_forward", "k_reverse", "n_max",
+                     "shaft_time_constant"):
+            check_range(owner, name, getattr(self, name), 0, inf, low_open=True, high_open=True)
         for name in ("d_surge", "d_sway", "d_yaw", "d_yaw_quadratic", "frontal_area", "lateral_area",
                      "prop_offset"):
-            _require(getattr(self, name) >= 0.0, name, getattr(self, name), ">= 0")
-        for name in ("x_udot", "y_vdot", "n_rdot"):
-            _require(getattr(self, name) <= 0.0, name, getattr(self, name), "<= 0 (Fossen's sign convention)")
-        _require(self.n_min < 0.0, "n_min", self.n_min, "< 0")
-        _require(self.block_coefficient <= 1.0, "block_coefficient", self.block_coefficient, "in (0, 1]")
-        _require(self.hulls in (1, 2), "hulls", self.hulls, "1 or 2")
-        _require(abs(self.x_g) < 0.5 * self.length, "x_g", self.x_g, "inside the hull (|x_g| < L/2)")
+            check_range(owner, name, getattr(self, name), 0, inf, high_open=True)
+        for name in ("x_udot", "y_vdot", "n_rdot"):  # Fossen's sign convention: added-mass derivatives are <= 0
+            check_range(owner, name, getattr(self, name), -inf, 0, low_open=True)
+        check_range(owner, "n_min", self.n_min, -inf, 0, low_open=True, high_open=True)
+        check_range(owner, "block_coefficient", self.block_coefficient, 0, 1, low_open=True)
+        check_choice(owner, "hulls", self.hulls, (1, 2))
+        half = 0.5 * self.length  # the centre of gravity lies inside the hull
+        check_range(owner, "x_g", self.x_g, -half, half, low_open=True, high_open=True, unit="m")
         eigenvalues = np.linalg.eigvalsh(self.mass_matrix)
         if not np.allclose(self.mass_matrix, self.mass_matrix.T) or eigenvalues.min() <= 0.0:
             raise ValueError(

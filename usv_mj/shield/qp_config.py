@@ -1,29 +1,20 @@
-"""Settings and per-call record of the CBF-QP filter (:class:`usv_mj.shield.qp.CBFShield`)."""
+"""Settings of the CBF-QP filter (:class:`usv_mj.shield.qp.CBFShield`): barrier gains, tolerances, ProxSuite
+options."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
-from typing import NamedTuple
 
 import numpy as np
 import proxsuite
 
 from usv_mj.shield.barriers import hocbf_constraints
+from usv_mj.validation import check_bool, check_choice, check_range
 
 _px = proxsuite.proxqp
 BACKENDS = {"automatic": _px.dense.DenseBackend.Automatic, "primal_ldlt": _px.dense.DenseBackend.PrimalLDLT,
             "primal_dual_ldlt": _px.dense.DenseBackend.PrimalDualLDLT}
 """ProxSuite dense backends by name."""
-STATUSES = ("passthrough", "clipped", "solved_warm", "solved_cold", "relaxed", "emergency")
-
-
-def _check(name: str, value: float, low: float, high: float, *, low_open: bool = True, integer: bool = False) -> None:
-    ok = isinstance(value, int) if integer else isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not (ok and math.isfinite(value) and (value > low if low_open else value >= low) and value <= high):
-        kind = "an integer" if integer else "a finite number"
-        raise ValueError(f"ShieldConfig.{name} must be {kind} in {'(' if low_open else '['}{low:g}, {high:g}], "
-                         f"got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,22 +65,20 @@ class ShieldConfig:
     """Interventions kept in ``CBFShield.log`` (a ring buffer; counters count all). Allowed [0, 1e7]."""
 
     def __post_init__(self) -> None:
+        owner = "ShieldConfig"
         for name, high in (("k1", 100), ("k2", 100), ("d_safe", 1e4), ("feas_tol", 1e-2), ("kkt_tol", 1e-1),
-                           ("active_tol", 1), ("eps_abs", 1e-2), ("eps_primal_inf", 1e-2)):
-            _check(name, getattr(self, name), 0, high)
-        _check("slack_penalty", self.slack_penalty, 1, 1e12, low_open=False)
-        _check("max_iter", self.max_iter, 1, 100_000, low_open=False, integer=True)
-        _check("max_constraints", self.max_constraints, 1, 4096, low_open=False, integer=True)
-        _check("log_size", self.log_size, 0, 1e7, low_open=False, integer=True)
+                           ("active_tol", 1), ("eps_abs", 1e-2), ("eps_primal_inf", 1e-2), ("mu_in", 1)):
+            check_range(owner, name, getattr(self, name), 0, high, low_open=True)
+        check_range(owner, "slack_penalty", self.slack_penalty, 1, 1e12)
+        check_range(owner, "max_iter", self.max_iter, 1, 100_000, integer=True)
+        check_range(owner, "max_constraints", self.max_constraints, 1, 4096, integer=True)
+        check_range(owner, "log_size", self.log_size, 0, 1e7, integer=True)
         if self.eps_abs > self.feas_tol:
             raise ValueError(f"ShieldConfig.eps_abs ({self.eps_abs:g}) must not exceed feas_tol "
                              f"({self.feas_tol:g}): the solver's answers would fail the feasibility check")
-        _check("mu_in", self.mu_in, 0, 1)
-        if not isinstance(self.check_duality_gap, bool):
-            raise ValueError(f"ShieldConfig.check_duality_gap must be a bool, got {self.check_duality_gap!r}")
+        check_bool(owner, "check_duality_gap", self.check_duality_gap)
         for name in ("backend", "cold_backend"):
-            if getattr(self, name) not in BACKENDS:
-                raise ValueError(f"ShieldConfig.{name} must be one of {sorted(BACKENDS)}, got {getattr(self, name)!r}")
+            check_choice(owner, name, getattr(self, name), sorted(BACKENDS))
 
     def barrier_rows(self, p: np.ndarray, p_dot: np.ndarray, a0: np.ndarray, A1: np.ndarray, *,
                      d_safe: np.ndarray | float | None = None, flat: np.ndarray | bool = False):
@@ -97,27 +86,3 @@ class ShieldConfig:
         e.g. with obstacle radii folded in) ``d_safe``; returns ``(G, b)`` for ``G u <= b``."""
         return hocbf_constraints(p, p_dot, a0, A1, self.d_safe if d_safe is None else d_safe, self.k1, self.k2,
                                  flat=flat)
-
-
-class Intervention(NamedTuple):
-    """What the shield did on one call (immutable; ``CBFShield.log`` keeps the latest ones)."""
-
-    status: str
-    """One of :data:`STATUSES`."""
-    active: tuple[int, ...]
-    """Rows active at the returned ``u`` (``G u - b >= -active_tol``) or violated by the proposal."""
-    delta_norm: float
-    """``||u - u_rl||_2`` (``u_rl`` after NaN replacement)."""
-    solve_time_us: float
-    """Wall time of the whole call (µs)."""
-    modified: bool
-    """``u`` differs from the proposal (always true for a NaN proposal)."""
-    relaxed: bool
-    emergency: bool
-    nan_proposal: bool
-    max_violation: float
-    """``max(G u - b)`` at the returned ``u`` (<= feas_tol unless relaxed or emergency; -inf without rows)."""
-    n_constraints: int
-    n_working: int
-    """Rows in the last QP solved (0 when no QP ran)."""
-    reason: str = ""

@@ -1,26 +1,18 @@
-"""Settings and per-call record of the vessel shield (:class:`usv_mj.shield.vessel.VesselShield`)."""
+"""Settings of the vessel shield (:class:`usv_mj.shield.vessel.VesselShield`): barriers, backups, allocation, QP."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-from usv_mj.shield.settings import ShieldConfig
+from usv_mj.shield.qp_config import ShieldConfig
+from usv_mj.validation import check_bool, check_choice, check_range
 
-KIND_NONE, KIND_CIRCLE, KIND_POLYGON, KIND_VESSEL = 0, 1, 2, 3
+KIND_NONE, KIND_CIRCLE, KIND_POLYGON, KIND_VESSEL, KIND_BOUNDARY = 0, 1, 2, 3, 4
 ALLOCATIONS = ("piecewise", "forward")
 BARRIERS = ("predictive", "hocbf")
 BACKUPS = ("hold", "brake", "flee")
-
-
-def _check(name: str, value, low: float, high: float, *, low_open: bool = True, integer: bool = False) -> None:
-    ok = isinstance(value, int) if integer else isinstance(value, int | float)
-    if isinstance(value, bool) or not (ok and math.isfinite(value) and (value > low if low_open else value >= low)
-                                       and value <= high):
-        raise ValueError(f"VesselShieldConfig.{name} must be {'an integer' if integer else 'a finite number'} in "
-                         f"{'(' if low_open else '['}{low:g}, {high:g}], got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +30,9 @@ class VesselShieldConfig:
     """Clearance kept to traffic vessels (m, between bounding circles); paper Table 11: ~50 m. Allowed (0, 1e4]."""
     d_safe_static: float = 20.0
     """Clearance kept to circles and polygons (m, own bounding circle to the obstacle surface). Allowed (0, 1e4]."""
+    d_safe_boundary: float = 0.0
+    """Clearance kept inside the chart's edges (m, own bounding circle to each edge of the map rectangle, when the
+    filter is given ``bounds``): fleeing off the chart is not a safe manoeuvre. Allowed [0, 1e4]."""
     gamma: float = 0.5
     """Class-K gain of the predictive barrier, ``h_dot >= -gamma h`` (1/s): at 0.5 the predicted clearance may
     shrink by at most half its margin per second. Allowed (0, 100]."""
@@ -109,35 +104,34 @@ class VesselShieldConfig:
         return 4 * self.max_constraints + 4 if self.allocation == "piecewise" else self.max_constraints
 
     def __post_init__(self) -> None:
-        if self.barrier not in BARRIERS:
-            raise ValueError(f"VesselShieldConfig.barrier must be one of {BARRIERS}, got {self.barrier!r}")
+        owner = "VesselShieldConfig"
+        check_choice(owner, "barrier", self.barrier, BARRIERS)
         for name, high in (("d_safe_vessel", 1e4), ("d_safe_static", 1e4), ("k1", 100), ("k2", 100),
                            ("gamma", 100), ("horizon_s", 600), ("sample_dt_s", 60), ("perception_radius", 1e6)):
-            _check(name, getattr(self, name), 0, high)
-        _check("tau_min_s", self.tau_min_s, 0, self.horizon_s)
-        _check("side_bias", self.side_bias, 0, 1, low_open=False)
+            check_range(owner, name, getattr(self, name), 0, high, low_open=True)
+        check_range(owner, "tau_min_s", self.tau_min_s, 0, self.horizon_s, low_open=True, unit="s")
+        check_range(owner, "side_bias", self.side_bias, 0, 1)
+        check_range(owner, "d_safe_boundary", self.d_safe_boundary, 0, 1e4, unit="m")
         if not (isinstance(self.max_recovery, int | float) and not isinstance(self.max_recovery, bool)
                 and self.max_recovery > 0):
             raise ValueError(f"VesselShieldConfig.max_recovery must be a number in (0, inf], got {self.max_recovery!r}")
-        _check("vessel_accel", self.vessel_accel, 0, 10, low_open=False)
-        _check("brake_delay_s", self.brake_delay_s, 0, 10, low_open=False)
-        _check("brake_terminal_s", self.brake_terminal_s, 0, 3600, low_open=False)
+        check_range(owner, "vessel_accel", self.vessel_accel, 0, 10, unit="m/s^2")
+        check_range(owner, "brake_delay_s", self.brake_delay_s, 0, 10, unit="s")
+        check_range(owner, "brake_terminal_s", self.brake_terminal_s, 0, 3600, unit="s")
         if (not isinstance(self.backups, tuple) or not self.backups or len(set(self.backups)) != len(self.backups)
                 or any(b not in BACKUPS for b in self.backups)):
             raise ValueError(f"VesselShieldConfig.backups must be a non-empty tuple of distinct names from {BACKUPS}, "
                              f"got {self.backups!r}")
-        if not isinstance(self.vessel_turn, bool):
-            raise ValueError(f"VesselShieldConfig.vessel_turn must be a bool, got {self.vessel_turn!r}")
+        check_bool(owner, "vessel_turn", self.vessel_turn)
         if self.tau_min_s >= self.horizon_s:
             raise ValueError(f"VesselShieldConfig.tau_min_s ({self.tau_min_s!r}) must be below horizon_s "
                              f"({self.horizon_s!r})")
-        _check("max_constraints", self.max_constraints, 1, 1023, low_open=False, integer=True)
-        _check("max_relinearizations", self.max_relinearizations, 0, 20, low_open=False, integer=True)
-        _check("lookahead", self.lookahead, 0, 1e3, low_open=False)
+        check_range(owner, "max_constraints", self.max_constraints, 1, 1023, integer=True)
+        check_range(owner, "max_relinearizations", self.max_relinearizations, 0, 20, integer=True)
+        check_range(owner, "lookahead", self.lookahead, 0, 1e3, unit="m")
         if self.own_radius is not None:
-            _check("own_radius", self.own_radius, 0, 1e3, low_open=False)
-        if self.allocation not in ALLOCATIONS:
-            raise ValueError(f"VesselShieldConfig.allocation must be one of {ALLOCATIONS}, got {self.allocation!r}")
+            check_range(owner, "own_radius", self.own_radius, 0, 1e3, unit="m")
+        check_choice(owner, "allocation", self.allocation, ALLOCATIONS)
         if not isinstance(self.qp, ShieldConfig):
             raise ValueError(f"VesselShieldConfig.qp must be a ShieldConfig, got {type(self.qp).__name__}")
         if self.qp_rows > self.qp.max_constraints:
@@ -149,40 +143,3 @@ class VesselShieldConfig:
             if value.shape != (2,) or not (np.isfinite(value).all() and (np.abs(value) <= 1.0).all()):
                 raise ValueError(f"VesselShieldConfig.{name} must be two finite numbers in [-1, 1], got "
                                  f"{getattr(self, name)!r}")
-
-
-@dataclasses.dataclass(frozen=True)
-class VesselShieldInfo:
-    """What :meth:`VesselShield.filter` did, per env (arrays over ``B``; ``K`` barrier slots)."""
-
-    status: np.ndarray
-    """``(B,)`` final status of :data:`usv_mj.shield.STATUSES`."""
-    modified: np.ndarray
-    relaxed: np.ndarray
-    emergency: np.ndarray
-    nan_proposal: np.ndarray
-    delta_norm: np.ndarray
-    """``(B,)`` ``||u - u_rl||`` (``u_rl`` after NaN replacement)."""
-    active: np.ndarray
-    """``(B, K)`` barriers active or violated at ``u`` (exact thrust map: ``G_T T(u) - b >= -active_tol``)."""
-    max_violation: np.ndarray
-    """``(B,)`` largest ``G_T T(u) - b`` over the barriers (m/s^2, normalised rows); -inf without barriers."""
-    relinearizations: np.ndarray
-    """``(B,)`` extra solves after an ahead/astern flip."""
-    model_mismatch: np.ndarray
-    """``(B,)`` a solved (not relaxed) answer violates a barrier under the exact thrust map ("forward" only)."""
-    invalid_inputs: np.ndarray
-    """``(B,)`` obstacle entries masked for non-finite data (vessels with a non-finite velocity kept as static)."""
-    barrier_centre: np.ndarray
-    """``(B, K, 2)`` obstacle points enforced (m, NED; polygons: the boundary point nearest to the prediction);
-    zeros where unused."""
-    barrier_radius: np.ndarray
-    """``(B, K)`` keep-out radius around each centre for the controlled point (m); 0 where unused."""
-    barrier_kind: np.ndarray
-    """``(B, K)`` 0 unused, 1 circle, 2 polygon, 3 vessel."""
-    clearance: np.ndarray
-    """``(B, K)`` surface clearance (m) of each barrier's obstacle now; +inf where unused."""
-    barrier_value: np.ndarray
-    """``(B, K)`` ``h``: predicted clearance margin (m, predictive) or ``||p||^2 - d^2`` (m^2, HOCBF); +inf unused."""
-    solve_time_us: float
-    """Wall time of the whole call (µs)."""
