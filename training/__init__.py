@@ -1,1 +1,17 @@
-"""training package of usv-mj (see docs/paper_map.md)."""
+"""training package of usv-mj: the GGT-TPPO agent (paper §3.4.2-3.4.4, §3.5.3) as rsl-rl 5.5.1 models.
+
+* :mod:`training.model_config`: :class:`ModelConfig`, the architecture and its variants, and the rsl-rl
+  ``actor`` / ``critic`` / ``obs_groups`` config entries.
+* :mod:`training.attention`: explicit graph-gated multi-head attention and the transformer encoder.
+* :mod:`training.encoders`: the Graph-Gated Transformer, flat-MLP and message-passing scene encoders.
+* :mod:`training.models`: :class:`AgentModel`, the actor / critic rsl-rl builds by ``class_name``.
+* :mod:`training.distribution`: the Gaussian with a bounded learned std.
+* :mod:`training.context`: :class:`PreviousRewardEnv`, r_{t-1} as an observation group for the GRU.
+
+See docs/agent.md.
+"""
+
+from training.context import PreviousRewardEnv
+from training.model_config import ModelConfig
+
+__all__ = ["ModelConfig", "PreviousRewardEnv"]
