@@ -126,13 +126,13 @@ def classify(env: MaritimeEnv, i: int, scenario, history: dict) -> dict:
 
 
 def run(episodes: int, seed: int, num_envs: int, time_limit: float | None, shield: bool, horizon_s: float,
-        shield_config: dict | None = None) -> dict:
+        shield_config: dict | None = None, task: str = "edge_case") -> dict:
     """The episodes of ``usv-mj evaluate --suite edge_cases`` (same runner), and every collision classified at its
     final state by the runner's per-step hook (called before the finished sims are reset)."""
     overrides = {} if time_limit is None else {"time_limit_s": time_limit}
     shield_overrides = {k: tuple(v) if isinstance(v, list) else v for k, v in (shield_config or {}).items()}
     config = DeploymentConfig(shield=shield, shield_config=VesselShieldConfig(**shield_overrides))
-    H = max(1, int(round(horizon_s / task_config("edge_case", **overrides).physics.control_timestep)))
+    H = max(1, int(round(horizon_s / task_config(task, **overrides).physics.control_timestep)))
     ring: dict[str, np.ndarray] = {}
     filled, clock, collisions = [None], [0], []
 
@@ -164,7 +164,7 @@ def run(episodes: int, seed: int, num_envs: int, time_limit: float | None, shiel
         clock[0] += 1
 
     started = time.perf_counter()
-    episodes_out = run_episodes("edge_case", episodes, seed, make_controller("baseline"), num_envs=num_envs,
+    episodes_out = run_episodes(task, episodes, seed, make_controller("baseline"), num_envs=num_envs,
                                 config=config, on_step=on_step, **overrides)
     collisions.sort(key=lambda c: c["episode"])
     return {"episodes": episodes_out, "collisions": collisions, "seconds": time.perf_counter() - started}
@@ -221,6 +221,7 @@ def summarize(out: dict, shield: bool) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", default="edge_case", help="task whose collisions to classify (default edge_case)")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--num-envs", type=int, default=50)
@@ -233,7 +234,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=pathlib.Path, help="also write the full result (summary, collisions) here")
     args = ap.parse_args(argv)
     out = run(args.episodes, args.seed, args.num_envs, args.time_limit, args.shield == "on", args.history,
-              args.shield_config)
+              args.shield_config, args.task)
     report = {**summarize(out, args.shield == "on"), "shield_config": args.shield_config}
     full = {**report, "collision_list": out["collisions"]}
     if args.out:

@@ -14,7 +14,10 @@ Counted per step, over the active traffic vessels of the episodes still running 
 * ``centre_in_land`` / ``centre_in_obstacle``: the hull's centre lies inside one;
 * ``groundings``: traffic groundings the episodes report (``traffic_groundings`` of the episode metrics).
 
-Fractions are of the vessel-steps. Run ``python bench/traffic_chart.py [--count 100] [--seed 0]``; prints JSON.
+Fractions are of the vessel-steps. With ``--list-groundings`` each distribution's result also lists its
+groundings (``grounding_list``): scenario index, vessel slot, archetype, time (s), speed through the water
+(m/s), position (m), the current in force (speed m/s, direction deg; None without one) and the scenario's
+events. Run ``python bench/traffic_chart.py [--count 100] [--seed 0] [--list-groundings]``; prints JSON.
 """
 
 from __future__ import annotations
@@ -98,7 +101,32 @@ def inside_counts(env: MaritimeEnv, running: np.ndarray) -> dict[str, int]:
     return counts
 
 
-def measure(distribution: str, count: int, seed: int) -> dict:
+def new_groundings(env: MaritimeEnv, seen: np.ndarray, running: np.ndarray) -> list[dict]:
+    """The groundings recorded since the last call (``seen``: events already listed per sim, updated); those
+    of sims no longer ``running`` (the traffic sails on after the episode's end) are marked ``after_end``."""
+    out = []
+    nu = env.world.nu()
+    for i, events in enumerate(env.traffic_events):
+        for event in events[seen[i]:]:
+            if event["kind"] != "traffic_grounding":
+                continue
+            j, scenario = event["vessel"], env.scenarios[i]
+            vessel = scenario.traffic[j - 1]
+            speed = np.linalg.norm(nu[i, j, :2])
+            current = env.world.current.mean_speed[i]
+            out.append({
+                "scenario_index": scenario.index, "vessel": j, "archetype": vessel.behaviour,
+                "aggressiveness": round(vessel.aggressiveness, 3), "hull": vessel.vessel, "t": round(event["t"], 2),
+                "speed": round(float(speed), 3), "position": [round(x, 1) for x in event["position"]],
+                "current": None if current == 0.0 else
+                [round(float(current), 3), round(float(np.rad2deg(env.world.current.mean_direction[i])), 1)],
+                "events": [e.kind for e in scenario.events], "after_end": not bool(running[i]),
+            })
+        seen[i] = len(events)
+    return out
+
+
+def measure(distribution: str, count: int, seed: int, list_groundings: bool = False) -> dict:
     scenarios = [generate(distribution, i, seed) for i in range(count)]
     config = task_config(task_of(distribution))
     env = MaritimeEnv(config, num_envs=count, seed=seed, scenarios=scenarios, auto_reset=False)
@@ -106,10 +134,13 @@ def measure(distribution: str, count: int, seed: int) -> dict:
     running = np.ones(count, bool)
     totals: dict[str, int] = {}
     groundings, outcomes, steps = 0, {}, 0
+    listed, seen = [], np.zeros(count, np.int64)
     t0 = time.perf_counter()
     while running.any():
         result = env.step(ego())
         steps += 1
+        if list_groundings:
+            listed += new_groundings(env, seen, running)
         for name, value in inside_counts(env, running).items():
             totals[name] = totals.get(name, 0) + value
         for episode in result.episodes:
@@ -124,6 +155,7 @@ def measure(distribution: str, count: int, seed: int) -> dict:
         **{f"{k}_fraction": round(totals[k] / steps_total, 5) for k in
            ("hull_in_land", "hull_in_obstacle", "centre_in_land", "centre_in_obstacle")},
         "ego_outcomes": outcomes, "wall_s": round(time.perf_counter() - t0, 1),
+        **({"grounding_list": listed} if list_groundings else {}),
     }
 
 
@@ -133,10 +165,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--distributions", nargs="+", default=None, choices=list(DISTRIBUTIONS),
                         help="default: every distribution with a chart")
+    parser.add_argument("--list-groundings", action="store_true",
+                        help="list each grounding (scenario, vessel slot, archetype, time, speed, current)")
     args = parser.parse_args()
     names = args.distributions or [d for d in DISTRIBUTIONS
                                    if any(has_chart(generate(d, i, args.seed)) for i in range(min(args.count, 10)))]
-    results = [measure(name, args.count, args.seed) for name in names]
+    results = [measure(name, args.count, args.seed, args.list_groundings) for name in names]
     total = {k: sum(r[k] for r in results) for k in ("vessel_steps", "hull_in_land", "hull_in_obstacle",
                                                       "centre_in_land", "centre_in_obstacle", "groundings")}
     print(json.dumps({"results": results, "total": total,

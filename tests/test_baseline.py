@@ -143,7 +143,32 @@ def test_los_course_hand_computed():
     assert abs(np.rad2deg(course[0])) == pytest.approx(180.0)
 
 
+def test_pose_filter_attenuates_white_heading_noise_as_a_first_order_filter():
+    """A stationary hull (ν = 0) measured with white heading noise of std σ: the filter is then the first-order
+    recursion x_k = x_{k-1} + g (z_k - x_{k-1}), g = 1 - exp(-dt / T), whose stationary std is σ sqrt(g / (2 - g))
+    (the reference, analytic); with T = 0 the measurement passes unchanged."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(0)
+    sigma, dt, steps = np.deg2rad(5.0), 0.1, 4000
+    for constant in (1.0, 0.0):
+        controller = BaselineController(BaselineConfig(pose_filter_time_constant_s=constant))
+        controller.eta, controller.nu = np.zeros((1, 3)), np.zeros((1, 3))
+        headings = []
+        for k in range(steps):
+            measured = np.array([[0.0, 0.0, sigma * rng.standard_normal()]])
+            env = SimpleNamespace(dt=dt, perception=SimpleNamespace(ego_eta=measured, ego_nu=np.zeros((1, 3))))
+            eta, _ = controller._filter(env, np.array([k == 0]))
+            headings.append(eta[0, 2])
+            if constant == 0.0:
+                assert eta[0, 2] == pytest.approx(measured[0, 2])
+        g = 1.0 - math.exp(-dt / constant) if constant else 1.0
+        assert np.std(headings[200:]) == pytest.approx(sigma * math.sqrt(g / (2.0 - g)), rel=0.15)
+
+
 @pytest.mark.parametrize("field, value, pattern", [
+    ("pose_filter_time_constant_s", -1.0, r"BaselineConfig.pose_filter_time_constant_s"),
+    ("velocity_filter_time_constant_s", 61.0, r"BaselineConfig.velocity_filter_time_constant_s"),
     ("horizon_s", -1.0, r"BaselineConfig.horizon_s must be a finite number in \(0, 600\]"),
     ("course_offsets_deg", (10.0, 20.0), "must contain 0"),
     ("rollout_dt_s", 30.0, "BaselineConfig.rollout_dt_s"),

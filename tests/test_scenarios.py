@@ -358,3 +358,20 @@ def test_distribution_configs_are_frozen_and_documented():
         assert config.description and dataclasses.is_dataclass(config)
         with pytest.raises(dataclasses.FrozenInstanceError):
             config.map_size = 5.0  # type: ignore[misc]
+
+
+def test_small_maps_scale_the_sensor_noise_like_every_length_and_speed():
+    # Reference: the tier-3 ranges of Table 2's noisier tier, times the distribution's own length and speed
+    # scales (0.3 and the heavy Otter's nominal speed over the usv16's); heading noise is an angle, unscaled.
+    heavy, tier3 = D.DISTRIBUTIONS["task_heavy"], D.DISTRIBUTIONS["task_heavy"].tier_config(3)
+    assert heavy.length_scale == pytest.approx(0.3) and heavy.speed_scale < 0.5
+    seen = [s for s in (generate("task_heavy", i, 0) for i in range(40)) if s.tier == 3]
+    assert len(seen) >= 5
+    for spec in seen:
+        low, high = (heavy.length_scale * v for v in tier3.sigma_position)
+        assert low - 1e-12 <= spec.sensors.sigma_position <= high + 1e-12
+        low, high = (heavy.speed_scale * v for v in tier3.sigma_velocity)
+        assert low - 1e-12 <= spec.sensors.sigma_velocity <= high + 1e-12
+        assert tier3.sigma_heading_deg[0] <= spec.sensors.sigma_heading_deg <= tier3.sigma_heading_deg[1]
+    mixed = [s for s in (generate("mixed", i, 0) for i in range(40)) if s.tier == 3]
+    assert mixed and all(tier3.sigma_position[0] <= s.sensors.sigma_position for s in mixed)  # 1 km maps: as drawn

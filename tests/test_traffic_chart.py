@@ -89,13 +89,15 @@ def test_chart_without_obstacles_is_infinitely_clear():
 
 
 # --- the course guard -------------------------------------------------------------------------------------------
-def guard(position, heading, course, speed=5.0, routed=False, route_course=0.0, length=12.0, beam=6.48):
+def guard(position, heading, course, speed=5.0, routed=False, route_course=0.0, length=12.0, beam=6.48,
+          drift=None):
     chart = chart_arrays(MAP)
     eta = np.array([[[*position, heading]]])
     course, speed = np.array([[course]]), np.array([[speed]])
     guard = CourseGuard((1, 1))
     guard(chart, eta, np.ones((1, 1), bool), np.array([[length]]), np.array([[beam]]), course, speed,
-          np.array([[route_course]]), np.array([[routed]]), np.zeros(1, np.int64))
+          np.array([[route_course]]), np.array([[routed]]), np.zeros(1, np.int64),
+          None if drift is None else np.array([[drift]], float))
     return course[0, 0], speed[0, 0], guard.turned[0, 0]
 
 
@@ -129,6 +131,25 @@ def test_guard_turns_a_course_at_the_island_onto_one_that_clears_it():
     assert (reference_signed_distance(path, MAP) > 0.5 * math.hypot(12.0, 6.48)).all()
     blocked = turn_then_straight((500.0, 330.0), math.pi / 2, math.pi / 2, 24.0, 75.0)
     assert (reference_signed_distance(blocked, MAP) < 0.0).any()  # the wanted course did run aground
+
+
+def test_guard_sails_its_look_ahead_through_the_current():
+    """60 m off the island's west face, heading north at 5 m/s: clear in still water; a 4 m/s set to the east
+    carries the 75 m look-ahead (15 s) 60 m onto the island (numpy reference: turn, straight, plus drift · s / U),
+    so the guard turns, onto a course whose drifted path clears the island by the hull's half diagonal."""
+    position, config = (450.0, 340.0), GuardConfig()
+    assert guard(position, 0.0, 0.0) == (0.0, 5.0, False)
+    course, speed, turned = guard(position, 0.0, 0.0, drift=(0.0, 4.0))
+    radius, straight = config.turn_radius_lengths * 12.0, max(config.min_lengths * 12.0, 5.0 * config.horizon_s)
+
+    def drifted(path_course):
+        path = turn_then_straight(position, 0.0, path_course, radius, straight)
+        sailed = np.linalg.norm(np.diff(np.vstack([position, path]), axis=0), axis=1).cumsum()
+        return path + sailed[:, None] / 5.0 * np.array([0.0, 4.0])
+
+    assert (reference_signed_distance(drifted(0.0), MAP) < 0.5 * math.hypot(12.0, 6.48)).any()
+    assert turned and speed == 5.0
+    assert (reference_signed_distance(drifted(course), MAP) > 0.5 * math.hypot(12.0, 6.48)).all()
 
 
 def test_guard_turns_a_blocked_vessel_back_onto_its_route():
@@ -276,6 +297,49 @@ def test_short_rollouts_keep_every_traffic_hull_off_the_chart(distribution):
         env.step(np.tile([0.0, 0.0], (8, 1)))  # the ego drifts; the traffic runs its routes and behaviours
         assert not hull_on_chart(env).any()
     assert not any(env.traffic_events)
+
+
+class WaypointEgo:
+    """An ego that needs no learning: the traffic autopilot on its own hull, towards the next waypoint."""
+
+    def __init__(self, env: MaritimeEnv):
+        from usv_mj.traffic import Autopilot, hull_max_speed
+        self.env, hull = env, env.world.hull
+        self.autopilot = Autopilot(hull.length[:, :1], hull_max_speed(hull)[:, :1], dt=env.dt)
+        self.speed = np.array([s.ego.speed for s in env.scenarios])[:, None]
+        self.index = np.zeros(env.num_envs, np.int64)
+
+    def __call__(self) -> np.ndarray:
+        env, scene = self.env, self.env.scene
+        eta, nu, rows = env.world.eta()[:, :1], env.world.nu()[:, :1], np.arange(env.num_envs)
+        gap = np.linalg.norm(scene.waypoints[rows, self.index] - eta[:, 0, :2], axis=-1)
+        reached = gap < env.config.waypoint_radius_m
+        self.index = np.minimum(self.index + reached, scene.num_waypoints - 1)
+        target = scene.waypoints[rows, self.index]
+        course = np.arctan2(target[:, 1] - eta[:, 0, 1], target[:, 0] - eta[:, 0, 0])[:, None]
+        return self.autopilot(eta, nu, course, self.speed)[:, 0]
+
+
+#: Groundings of bench/traffic_chart.py (seed 0, the waypoint ego) before the guard's look-ahead was carried by
+#: the current: (distribution, scenario, vessel slot, time of grounding s). Each a slow vessel set onto the chart
+#: by a current of 0.7-1.1 m/s while the guard, planning in still water, held it on a course it thought clear.
+GROUNDED = [("mixed", 92, 7, 38.2), ("fleet_b", 47, 4, 55.4)]
+
+
+@pytest.mark.parametrize("distribution, index, slot, t_ground", GROUNDED)
+def test_a_vessel_that_ran_aground_in_a_current_keeps_off_the_chart(distribution, index, slot, t_ground):
+    """Replays the scenario (the sim id of the bench's batch, the same traffic draws) until 5 s past the old
+    grounding: the vessel's hull never overlaps the chart (the exact clearances of the ego's collision test)."""
+    scenario = generate(distribution, index, 0)
+    assert scenario.current.speed > 0.5  # the cause: a current
+    task = next(t.name for t in BUILTIN_TASKS if t.distribution == distribution)
+    env = MaritimeEnv(task_config(task), num_envs=1, seed=0, scenarios=[scenario], auto_reset=False,
+                      sim_ids=[index])
+    ego = WaypointEgo(env)
+    for _ in range(int(round((t_ground + 5.0) / env.dt))):
+        env.step(ego())
+        assert not hull_on_chart(env)[0, slot]
+    assert not [e for e in env.traffic_events[0] if e["vessel"] == slot]
 
 
 def test_a_traffic_vessel_on_an_obstacle_is_a_grounding_event_and_stops():

@@ -76,11 +76,22 @@ def configure_cache(package_dir: Path = PACKAGE_DIR, base: Path | None = None) -
     return folder
 
 
+if not os.environ.get("NUMBA_THREADING_LAYER"):
+    numba.config.THREADING_LAYER = "workqueue"
+
 CACHE_DIR = configure_cache()
 """The cache folder of this process's kernels."""
 
 #: Decorator of every compiled kernel (see the module docstring for the conventions).
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+#: Decorator of the few kernels whose outer loop over the batch runs on every core (``numba.prange``): the
+#: same options plus ``parallel=True``. Each iteration writes only its own sim's outputs and nothing is reduced
+#: across sims, so the results are bit-identical to the serial loop whatever the thread count. The threading
+#: layer is numba's ``workqueue`` (unless ``NUMBA_THREADING_LAYER`` says otherwise): it is fork-safe, so worker
+#: processes forked after a parallel kernel ran do not hang (GNU OpenMP's layer is not), but it must not be
+#: entered from two Python threads at once. ``NUMBA_NUM_THREADS`` (default: the CPU count) sets the threads.
+njit_parallel = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 
 #: Decorator of small scalar helpers that kernels call per element: the same options, and inlined into the
 #: caller (numba IR), since an LLVM-level call per vessel would cost more than the helper's own work.

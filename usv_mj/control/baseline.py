@@ -21,6 +21,8 @@ Each control step, for every sim at once (no Python loop over sims or vessels):
    heading command is the chosen course over ground less a low-passed crab angle, frozen during encounters
    judged on heading (head-on, stand-on), so that limits on course changes there are limits on heading changes.
    Its heading gains are pole-placed on the hull's Nomoto model (:mod:`usv_mj.control.dynamics`).
+   Everything above works on a filtered ego pose and velocity (a fixed-gain complementary observer, Fossen 2021
+   §13.1), not on the raw perception: a small hull's measured course is mostly sensor noise.
 
 It reads only what the ego may know: ``env.perception`` (noisy, delayed), the chart and waypoints
 (``env.scene``, ``env.scenarios``), the current waypoint ``env._waypoint``, the ego's encounter codes
@@ -51,7 +53,7 @@ from usv_mj.control.config import BaselineConfig
 from usv_mj.control.dynamics import hull_figures
 from usv_mj.control.guidance import ClearanceMap, los_course
 from usv_mj.control.replan import Detours
-from usv_mj.geometry import wrap_pi
+from usv_mj.geometry import ground_velocity, wrap_pi
 from usv_mj.traffic import Autopilot
 
 
@@ -97,6 +99,7 @@ class BaselineController:
         self.previous_course, self.previous_speed = np.zeros(b), np.zeros(b)
         self.previous_nominal, self._blocked = np.ones(b, bool), np.zeros(b, bool)
         self.crab, self.current = np.zeros(b), np.zeros((b, 2))
+        self.eta, self.nu = np.zeros((b, 3)), np.zeros((b, 3))
         self.reference_course, self.reference_speed = np.zeros((b, t)), np.zeros((b, t))
         self.reference_heading, self.max_starboard = np.zeros((b, t)), np.zeros((b, t))
         self.min_speed_ratio = np.ones((b, t))
@@ -123,6 +126,7 @@ class BaselineController:
         self.previous_course[rows] = env.perception.ego_eta[rows, 2]
         self.previous_speed[rows], self.previous_nominal[rows], self._blocked[rows] = 0.0, True, False
         self.crab[rows], self.current[rows] = 0.0, 0.0
+        self.eta[rows], self.nu[rows] = env.perception.ego_eta[rows], env.perception.ego_nu[rows]
         for array in (self.reference_course, self.reference_speed, self.reference_heading, self.max_starboard):
             array[rows] = 0.0
         self.min_speed_ratio[rows], self._code[rows] = 1.0, Encounter.NONE
@@ -138,7 +142,8 @@ class BaselineController:
             self._initialise(env, np.flatnonzero(fresh))
         c, b, p = self.config, self.num_envs, env.perception
         rows, length = np.arange(b), self.length
-        position, psi, velocity = p.ego_eta[:, :2], p.ego_eta[:, 2], p.ego_velocity
+        eta, nu = self._filter(env, fresh)
+        position, psi, velocity = eta[:, :2], eta[:, 2], ground_velocity(eta, nu)
         speed = np.linalg.norm(velocity, axis=-1)
         course = np.where(speed > 0.1 * self.max_speed, np.arctan2(velocity[:, 1], velocity[:, 0]), psi)
         hard = (0.5 + c.static_margin_lengths) * length
@@ -153,7 +158,7 @@ class BaselineController:
         active, stand_on, acted = self._encounters(env, valid, psi, speed)
         holding = stand_on.any(axis=1)
         hold_course = self.reference_course[rows, np.argmax(stand_on, axis=1)]
-        self._estimate(env, active, stand_on, psi, course, speed)
+        self._estimate(env, active, stand_on, psi, course, speed, nu)
 
         # 2. Candidates (B, K): offsets x (speeds + sprint) around χ_LOS, then the held course, then the previous.
         offsets, factors = np.deg2rad(np.asarray(c.course_offsets_deg)), np.asarray(c.speed_factors)
@@ -237,10 +242,10 @@ class BaselineController:
                      "desired_speed": desired_speed, "cost": cost[rows, choice], "nominal": is_nominal, "holding": hold}
 
         # 4. Heading (course over ground less the crab angle) and speed autopilot.
-        measured = self.autopilot.measured_course(p.ego_eta[:, None], p.ego_nu[:, None])[:, 0]
+        measured = self.autopilot.measured_course(eta[:, None], nu[:, None])[:, 0]
         error = np.clip(self.heading_gain_ratio * wrap_pi(chosen_course - self.crab - measured), -3.0, 3.0)
         heading = measured + error  # |error| < pi: the autopilot's own wrap keeps its sign
-        action = self.autopilot(p.ego_eta[:, None], p.ego_nu[:, None], heading[:, None], chosen_speed[:, None])
+        action = self.autopilot(eta[:, None], nu[:, None], heading[:, None], chosen_speed[:, None])
         return action[:, 0]
 
     # ------------------------------------------------------------------------------------------------------
@@ -282,7 +287,35 @@ class BaselineController:
         stand_on = (active == Encounter.CROSSING_STAND_ON) | (active == Encounter.OVERTAKEN)
         return active, stand_on, acted
 
-    def _estimate(self, env, active, stand_on, psi, course, speed) -> None:
+    def _filter(self, env, fresh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered ego pose η̂ (B, 3) and body velocity ν̂ (B, 3) from the noisy perception.
+
+        A complementary (fixed-gain observer) filter, Fossen 2021 §13.1: the velocity [u, v] is low-passed with
+        ``velocity_filter_time_constant_s``, the yaw rate r is taken as measured; the pose is predicted with
+        η̂ += dt R(ψ̂) ν̂ and corrected towards the measurement with ``pose_filter_time_constant_s``. Heading and
+        velocity noise (a few degrees and 0.1 m/s) barely matter at the usv16's 6 m/s but make up most of a
+        2 m hull's measured course at 1 m/s, and an unfiltered heading loop answers them with full rudder.
+        Sims that just started an episode (``fresh``) take the measurement as it is.
+        """
+        c, p, dt = self.config, env.perception, env.dt
+        gain_nu = 1.0 - np.exp(-dt / c.velocity_filter_time_constant_s) if c.velocity_filter_time_constant_s else 1.0
+        gain_eta = 1.0 - np.exp(-dt / c.pose_filter_time_constant_s) if c.pose_filter_time_constant_s else 1.0
+        nu = self.nu.copy()
+        nu[:, :2] = nu[:, :2] + gain_nu * (p.ego_nu[:, :2] - nu[:, :2])
+        nu[:, 2] = p.ego_nu[:, 2]
+        predicted = self.eta.copy()
+        predicted[:, :2] = predicted[:, :2] + dt * ground_velocity(self.eta, nu)
+        predicted[:, 2] = predicted[:, 2] + dt * nu[:, 2]
+        innovation = p.ego_eta - predicted
+        innovation[:, 2] = wrap_pi(innovation[:, 2])
+        eta = predicted + gain_eta * innovation
+        eta[:, 2] = wrap_pi(eta[:, 2])
+        eta = np.where(fresh[:, None], p.ego_eta, eta)
+        nu = np.where(fresh[:, None], p.ego_nu, nu)
+        self.eta, self.nu = eta, nu
+        return eta, nu
+
+    def _estimate(self, env, active, stand_on, psi, course, speed, nu) -> None:
         """Crab angle β = χ - ψ (low-passed; frozen while an encounter judged on heading is open) and the current
         across the heading (from the sway over ground while running straight)."""
         c, p = self.config, env.perception
@@ -291,7 +324,7 @@ class BaselineController:
         measured = np.where(speed > 0.1 * self.max_speed, wrap_pi(course - psi), self.crab)
         self.crab = np.where(on_heading, self.crab, self.crab + gain * wrap_pi(measured - self.crab))
         across = np.stack([-np.sin(psi), np.cos(psi)], axis=-1)
-        straight = (speed > 0.2 * self.max_speed) & (np.abs(p.ego_nu[:, 2]) < np.deg2rad(2.0))
-        innovation = p.ego_nu[:, 1] - np.einsum("bi,bi->b", self.current, across)
+        straight = (speed > 0.2 * self.max_speed) & (np.abs(nu[:, 2]) < np.deg2rad(2.0))
+        innovation = nu[:, 1] - np.einsum("bi,bi->b", self.current, across)
         rate = np.where(straight, 1.0 - np.exp(-env.dt / c.current_time_constant_s), 0.0)
         self.current = self.current + (rate * innovation)[:, None] * across

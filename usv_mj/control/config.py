@@ -158,6 +158,13 @@ class BaselineConfig:
     drift_speed_fraction: float = 0.3
     """Candidates slower than this fraction of the cruise speed are predicted to drift sideways with the
     estimated current (a stopped vessel cannot hold its track). Allowed (0, 1]."""
+    pose_filter_time_constant_s: float = 1.0
+    """Correction time constant (s) of the ego pose filter (:meth:`BaselineController._filter`): the pose is
+    predicted from the filtered velocity and pulled towards the noisy measurement at this rate. 0 uses the
+    measurement as it is. Allowed [0, 60]."""
+    velocity_filter_time_constant_s: float = 1.0
+    """Low-pass time constant (s) of the measured surge and sway speed; 0 uses them as they are.
+    Allowed [0, 60]."""
     autopilot: AutopilotConfig = dataclasses.field(default_factory=AutopilotConfig)
     """Heading and speed loop (:class:`usv_mj.traffic.Autopilot`); it tracks the heading command."""
 
@@ -177,7 +184,8 @@ class BaselineConfig:
                 ("port_tolerance_deg", 0, 45, False), ("stand_on_hold_deg", 0, 45, False),
                 ("stand_on_danger_s", 0, 600, False),
                 ("replan_cooldown_s", 0, 600, False), ("crab_time_constant_s", 0, 600, True),
-                ("current_time_constant_s", 0, 3600, True), ("drift_speed_fraction", 0, 1, True)):
+                ("current_time_constant_s", 0, 3600, True), ("drift_speed_fraction", 0, 1, True),
+                ("pose_filter_time_constant_s", 0, 60, False), ("velocity_filter_time_constant_s", 0, 60, False)):
             check_range(owner, name, getattr(self, name), low, high, low_open=low_open)
         check_range(owner, "rollout_dt_s", self.rollout_dt_s, 0, self.maneuver_time_s, low_open=True, unit="s")
         check_range(owner, "static_sample_s", self.static_sample_s, 0, self.static_horizon_s, low_open=True,

@@ -1,5 +1,6 @@
 """Compiled kernels of the baseline's candidate evaluation (:mod:`usv_mj.control.avoidance`), one loop over
-(sim, candidate, target) each, with no temporaries (:mod:`usv_mj.jit` conventions).
+(sim, candidate, target) each, with no temporaries (:mod:`usv_mj.jit` conventions); the loop over sims runs on
+every core (:data:`usv_mj.jit.njit_parallel`, bit-identical to a serial loop).
 
 * :func:`rollout_kernel`: the turn phase of every candidate (course turning at the hull's rate after its turn
   lag, speed following a first-order lag, drift with the current).
@@ -18,10 +19,12 @@ import math
 
 from usv_mj.colregs.encounter import Encounter
 from usv_mj.geometry import RELATIVE_SPEED_EPS, cpa_pair, wrap_angle
-from usv_mj.jit import njit
+import numba
+
+from usv_mj.jit import njit, njit_parallel
 
 
-@njit
+@njit_parallel
 def rollout_kernel(position, course, speed, cand_course, cand_speed, turn_rate, time_constant, turn_lag, drift,
                    times, positions, end_velocity, direction):
     """Turn phase of candidates (B, K) sampled at ``times`` (n,) s (equally spaced, the first at dt).
@@ -32,7 +35,7 @@ def rollout_kernel(position, course, speed, cand_course, cand_speed, turn_rate, 
     """
     n = times.shape[0]
     dt = times[0]
-    for b in range(cand_course.shape[0]):
+    for b in numba.prange(cand_course.shape[0]):
         for k in range(cand_course.shape[1]):
             change = wrap_angle(cand_course[b, k] - course[b])
             sign = 1.0 if change > 0.0 else (-1.0 if change < 0.0 else 0.0)
@@ -52,7 +55,7 @@ def rollout_kernel(position, course, speed, cand_course, cand_speed, turn_rate, 
             end_velocity[b, k, 1] = cand_speed[b, k] * s + drift[b, k, 1]
 
 
-@njit
+@njit_parallel
 def vessel_geometry_kernel(positions, times, end_position, end_velocity, direction, position, target_position,
                            target_velocity, target_heading, valid, horizon, min_distance, min_time, starboard,
                            crossed):
@@ -68,7 +71,7 @@ def vessel_geometry_kernel(positions, times, end_position, end_velocity, directi
     n = times.shape[0]
     t_m = times[n - 1]
     rest = max(horizon - t_m, 0.0)
-    for b in range(positions.shape[0]):
+    for b in numba.prange(positions.shape[0]):
         for j in range(target_position.shape[1]):
             if not valid[b, j]:
                 for k in range(positions.shape[1]):
@@ -140,7 +143,7 @@ def clearance_kernel(field, origin, resolution, points, out):
             out[b, i] = _clearance(field, origin, resolution, b, points[b, i, 0], points[b, i, 1])
 
 
-@njit
+@njit_parallel
 def static_clearance_kernel(positions, times, end_position, end_velocity, direction, follow_index, follow,
                             floor_speed, reach, limit, field, origin, resolution, static_horizon, samples,
                             value, when):
@@ -156,7 +159,7 @@ def static_clearance_kernel(positions, times, end_position, end_velocity, direct
     n = times.shape[0]
     t_m = times[n - 1]
     cap = (1.0 - 1e-9) * static_horizon
-    for b in range(positions.shape[0]):
+    for b in numba.prange(positions.shape[0]):
         for k in range(positions.shape[1]):
             best, best_time = math.inf, min(times[0], cap)  # nothing checked: as numpy's argmin, the first sample
             arc = 0.0
@@ -191,7 +194,7 @@ _HEAD_ON, _GIVE_WAY = int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY)
 _STAND_ON, _OVERTAKEN = int(Encounter.CROSSING_STAND_ON), int(Encounter.OVERTAKEN)
 
 
-@njit
+@njit_parallel
 def vessel_cost_kernel(min_distance, min_time, starboard, crossed, valid, hard, comfort, horizon, code, cand_course,
                        cand_speed, reference_course, reference_speed, acted, late, hopeless, params, worst, total,
                        proximity, colregs):
@@ -204,7 +207,7 @@ def vessel_cost_kernel(min_distance, min_time, starboard, crossed, valid, hard, 
     speed fraction].
     """
     w_proximity, w_colregs, port_tolerance, min_alteration, apparent = params
-    for b in range(min_distance.shape[0]):
+    for b in numba.prange(min_distance.shape[0]):
         for k in range(min_distance.shape[1]):
             high, grades, near, rules = 0.0, 0.0, 0.0, 0.0
             for j in range(min_distance.shape[2]):

@@ -23,8 +23,8 @@ overtaking = 4 : 4 : 2; aggressiveness Beta(2, 5), read as the per-encounter pro
 direction uniform; wind direction uniform.
 
 "x → [lo, hi]" means ``clip(x, lo, hi)`` (Table 4 "2∼25 Poisson"). Maps smaller than 1 km (``task_heavy``) scale
-every length (radii, widths, clearances, grid cells) by ``map_size / 1000`` and every speed (traffic, current) by
-the ratio of the ego's nominal speed to the ``usv16``'s.
+every length (radii, widths, clearances, grid cells, position noise) by ``map_size / 1000`` and every speed
+(traffic, current, velocity noise) by the ratio of the ego's nominal speed to the ``usv16``'s.
 """
 
 from __future__ import annotations

@@ -141,15 +141,18 @@ def generate_with_stats(distribution: str, index: int, seed: int) -> tuple[Scena
 
 
 def _environment(rng: np.random.Generator, config: DistributionConfig, tc: TierConfig):
-    """Current (Table 4), weather and sensors (Table 2; tier 3 noisier) of one scenario."""
+    """Current (Table 4), weather and sensors (Table 2; tier 3 noisier) of one scenario. On a small map the
+    position noise is a length and the velocity noise a speed like any other (module docstring of
+    :mod:`usv_mj.scenarios.distributions`): scaled by ``length_scale`` and ``speed_scale``, so Task_Heavy's 2 m
+    hull at 2 m/s sees the noise a 16 m usv16 at 6 m/s sees, not a GPS error as long as itself."""
     s = config.speed_scale
     speed = float(sample_current_speed(rng, tc.current_scale * s, tc.current_max * s))
     current = CurrentConfig(speed=speed, direction_deg=float(rng.uniform(0.0, 360.0)))
     weather = WeatherConfig(sea_state=int(rng.integers(tc.sea_state[0], tc.sea_state[1] + 1)),
                             wind_from_deg=float(rng.uniform(0.0, 360.0)))
-    sensors = SensorConfig(sigma_position=float(rng.uniform(*tc.sigma_position)),
+    sensors = SensorConfig(sigma_position=float(rng.uniform(*tc.sigma_position)) * config.length_scale,
                            sigma_heading_deg=float(rng.uniform(*tc.sigma_heading_deg)),
-                           sigma_velocity=float(rng.uniform(*tc.sigma_velocity)), latency=tuple(tc.latency_s))
+                           sigma_velocity=float(rng.uniform(*tc.sigma_velocity)) * s, latency=tuple(tc.latency_s))
     return current, weather, sensors
 
 

@@ -6,7 +6,9 @@ One control step of :class:`TrafficController`:
    becomes the behaviour's nominal course;
 2. the behaviour archetype (:mod:`usv_mj.traffic.behaviors`) gives the desired course and speed; where it
    follows the route (it commands the route course), the LOS course and the arrival slow-down replace it;
-3. the chart guard (:mod:`usv_mj.traffic.guard`) turns courses that would run aground onto the nearest clear one;
+3. the chart guard (:mod:`usv_mj.traffic.guard`) turns courses that would run aground onto the nearest clear one,
+   its look-ahead carried by the water's drift (``water_velocity``: the world's current and wave drift at each
+   vessel, as a skipper reads it from the tidal atlas; set by :meth:`from_world` and :meth:`reset` with ``world``);
 4. the autopilot (:mod:`usv_mj.traffic.autopilot`) turns course and speed into actions [δ, τ]; stopped vessels
    (aground, :meth:`TrafficController.stop`) get a zero action.
 
@@ -64,6 +66,7 @@ class TrafficController:
         self.stopped = np.zeros(shape, bool)
         self._steps = np.zeros(shape[0], np.int64)  # control steps since each sim's reset (the guard's phase)
         self._charted = False  # whether any sim has a chart with obstacles (else the guard is skipped)
+        self.water_velocity = None  # () -> (B, V, 2) water velocity over ground at the vessels (m/s), or None
 
     @classmethod
     def from_world(cls, world, archetype, aggressiveness, course, speed,
@@ -83,7 +86,9 @@ class TrafficController:
         behavior = TrafficBehavior(archetype, aggressiveness, course, speed, autopilot.max_speed.copy(),
                                    config=behavior_config, seed=world.seed if seed is None else seed,
                                    sim_ids=world.sim_ids, control_dt=world.control_dt, ego_index=ego_index)
-        return cls(behavior, autopilot, _beams(world, np.arange(world.num_sims)), route_config, guard_config)
+        controller = cls(behavior, autopilot, _beams(world, np.arange(world.num_sims)), route_config, guard_config)
+        controller.water_velocity = world.current_velocity
+        return controller
 
     @property
     def traffic_mask(self) -> np.ndarray:
@@ -113,8 +118,9 @@ class TrafficController:
             np.multiply(speed, routes.speed_scale, out=speed, where=follow)
         driven = mask & ~self.stopped
         if self._charted:
+            drift = None if self.water_velocity is None else self.water_velocity()
             self.guard(self.chart, eta, driven, self.autopilot.length, self.beam, course, speed, routes.los_course,
-                       routed, self._steps)
+                       routed, self._steps, drift)
         self._steps += 1
         return self.autopilot(eta, nu, course, speed, active=driven), mask.copy()
 
@@ -129,7 +135,7 @@ class TrafficController:
         Args:
             ids: The sims.
             world: Pass it after ``World.reset`` or ``World.assign_vessels`` to take over its (randomised or
-                re-assigned) hull lengths, beams and top speeds.
+                re-assigned) hull lengths, beams and top speeds, and its water velocity (the guard's drift).
             routes: Per sim of ``ids``, per slot, the route waypoints ((n, 2) m) or None (:meth:`Routes.set`);
                 None: no routes (every vessel holds its course).
             charts: Per sim of ``ids``, its :class:`~usv_mj.traffic.guard.ChartField`; None: no chart (no guard).
@@ -142,6 +148,7 @@ class TrafficController:
         self.behavior.reset(rows, max_speed=max_speed, **route)
         if world is not None:
             self.beam[rows] = _beams(world, rows)
+            self.water_velocity = world.current_velocity
         self.routes.set(rows, routes if routes is not None else [[] for _ in rows])
         if charts is not None:
             self.chart.set(rows, charts)

@@ -22,8 +22,18 @@ up to 180°). A greedy search around χ would lead a vessel whose behaviour keep
 walk, a pursuit across an island) into pockets it cannot turn out of; the route is water planned for its hull.
 When no course is clear (land already within reach of every turn), the course whose path stays clear the
 longest, or, when none stays clear for two hull lengths, the one whose first two hull lengths keep the largest
-clearance bound (the most open way out), at ``fallback_speed`` × U. The guard changes no course that is clear, so behaviours keep violating COLREGs
-towards other vessels as they please: it only refuses to run aground.
+clearance bound (the most open way out), at ``fallback_speed`` × U, but never below ``steerage_factor`` times
+the drift speed |w| (nor above U).
+
+**Current.** The paths are sailed through moving water: with the water's velocity over ground w at the vessel
+(current and wave drift) and the desired speed U, the point s metres along the path through the water lies at
+p(s) + w s / U over ground (constant w over the look-ahead: the velocity over ground is the velocity through the
+water plus the current's, Fossen 2021, §10.3). A slow vessel in a strong set (0.5-1 m/s on a 1-2 m/s hull)
+would otherwise hold a course that is clear in still water while the current carries it onto the bank, and
+halving its speed in the fallback would only hand it over to the current.
+
+The guard changes no course that is clear, so behaviours keep violating COLREGs towards other vessels as they
+please: it only refuses to run aground.
 
 Routes are planned (:mod:`usv_mj.scenarios.routes`) on the occupancy grid inflated by :func:`route_margin`,
 which exceeds r by enough that a vessel on its route finds its route course clear.
@@ -58,6 +68,10 @@ class GuardConfig:
     """Course step Δχ of the search for a clear course (deg). Allowed (0, 90]."""
     fallback_speed: float = 0.5
     """Speed, as a fraction of the desired one, when no course is clear. Allowed [0, 1]."""
+    steerage_factor: float = 2.0
+    """When the guard slows a vessel (no clear course), its speed through the water stays at least this many
+    times the drift of the water (current and wave drift), and never above the desired speed: a vessel slowed
+    below the current's speed is set onto the land it turned from. Allowed [0, 10]."""
     period_steps: int = 5
     """A vessel's course is re-evaluated every this many control steps and its correction held in between
     (:class:`CourseGuard`). Allowed [1, 100]."""
@@ -74,6 +88,7 @@ class GuardConfig:
         check_range("GuardConfig", "fallback_speed", self.fallback_speed, 0, 1)
         check_range("GuardConfig", "turn_radius_lengths", self.turn_radius_lengths, 0, 20)
         check_range("GuardConfig", "period_steps", self.period_steps, 1, 100, integer=True)
+        check_range("GuardConfig", "steerage_factor", self.steerage_factor, 0, 10)
 
 
 def route_margin(length: float, resolution: float) -> float:
@@ -159,13 +174,16 @@ def _bounds(values, origin, resolution, shape, extent, eta, mask, out):
 
 @njit_inline
 def _clear_run(values, origin, resolution, shape, extent, b, north, east, heading, course, radius, straight,
-               spacing, need):
-    """How far (m) the look-ahead path from [north, east] stays clear (clearance bound >= ``need``): a turn of
-    ``radius`` m from ``heading`` onto ``course`` (rad), then ``straight`` m along it; inf when all of it is. The
-    vessel's own position is not probed.
+               spacing, need, drift_n, drift_e, speed):
+    """How far (m, along the path through the water) the look-ahead path from [north, east] stays clear
+    (clearance bound >= ``need``): a turn of ``radius`` m from ``heading`` onto ``course`` (rad), then
+    ``straight`` m along it, sailed at ``speed`` m/s through water that drifts at [``drift_n``, ``drift_e``] m/s
+    (the point s metres on lies s / speed seconds of drift downstream); inf when all of it is. The vessel's own
+    position is not probed.
 
-    Sphere tracing: a probe with bound c >= ``need`` clears the next c - need metres of path (the bound is a lower
-    bound on a 1-Lipschitz distance), so the next probe is that far on, at least ``spacing`` m.
+    Sphere tracing: a probe with bound c >= ``need`` clears the next c - need metres of ground track (the bound is
+    a lower bound on a 1-Lipschitz distance), i.e. (c - need) / (1 + |drift| / speed) metres of path, so the next
+    probe is that far on, at least ``spacing`` m.
     """
     turn = wrap_angle(course - heading)
     side = 1.0 if turn >= 0.0 else -1.0
@@ -175,24 +193,26 @@ def _clear_run(values, origin, resolution, shape, extent, b, north, east, headin
     end_e = centre_e - side * radius * math.cos(heading + side * arc / radius) if arc > 0.0 else east
     c, s_ = math.cos(course), math.sin(course)
     total, at = arc + straight, spacing
+    per_n, per_e = drift_n / speed, drift_e / speed  # drift (m) per metre sailed
+    stretch = 1.0 + math.sqrt(per_n * per_n + per_e * per_e)
     while at <= total + 1e-9:
         if at < arc:
             angle = heading + side * at / radius
             p_n, p_e = centre_n + side * radius * math.sin(angle), centre_e - side * radius * math.cos(angle)
         else:
             p_n, p_e = end_n + (at - arc) * c, end_e + (at - arc) * s_
-        bound = clearance_bound(values, origin, resolution, shape, extent, b, p_n, p_e)
+        bound = clearance_bound(values, origin, resolution, shape, extent, b, p_n + at * per_n, p_e + at * per_e)
         if bound < need:
             return at
-        at += max(bound - need, spacing)
+        at += max((bound - need) / stretch, spacing)
     return math.inf
 
 
 @njit_inline
 def _path_lowest(values, origin, resolution, shape, extent, b, north, east, heading, course, radius, total,
-                 spacing):
+                 spacing, drift_n, drift_e, speed):
     """Smallest clearance bound (m) of probes every ``spacing`` m along the first ``total`` m of the look-ahead
-    path of :func:`_clear_run` (no sphere tracing: every probe counts)."""
+    path of :func:`_clear_run`, drift included (no sphere tracing: every probe counts)."""
     turn = wrap_angle(course - heading)
     side = 1.0 if turn >= 0.0 else -1.0
     arc = radius * abs(turn)
@@ -207,27 +227,33 @@ def _path_lowest(values, origin, resolution, shape, extent, b, north, east, head
             end_n = centre_n + side * radius * math.sin(end) if arc > 0.0 else north
             end_e = centre_e - side * radius * math.cos(end) if arc > 0.0 else east
             p_n, p_e = end_n + (at - arc) * math.cos(course), end_e + (at - arc) * math.sin(course)
-        lowest = min(lowest, clearance_bound(values, origin, resolution, shape, extent, b, p_n, p_e))
+        lowest = min(lowest, clearance_bound(values, origin, resolution, shape, extent, b,
+                                             p_n + at * drift_n / speed, p_e + at * drift_e / speed))
         at += spacing
     return lowest
 
 
 @njit
 def _guard(values, origin, resolution, shape, extent, eta, mask, length, half_diagonal, params, route_course,
-           routed, phase, period, course, speed, turned, held_course, held_factor):
+           routed, phase, period, drift, course, speed, turned, held_course, held_factor):
     """:meth:`CourseGuard.__call__` of every (sim, slot) where ``mask``: course (rad) and speed (m/s), (B, V), in
     place; the slots with (phase + slot) % period == 0 are evaluated, the others keep their held correction."""
-    horizon, min_lengths, factor, step, fallback, turn_lengths = (params[0], params[1], params[2], params[3],
-                                                                  params[4], params[5])
+    horizon, min_lengths, factor, step, fallback, turn_lengths, steerage = (params[0], params[1], params[2],
+                                                                            params[3], params[4], params[5],
+                                                                            params[6])
     for b in range(mask.shape[0]):
         spacing = resolution[b] / PROBES_PER_CELL
         for j in range(mask.shape[1]):
             if not mask[b, j] or not speed[b, j] > 0.0 or not math.isfinite(extent[b, 0]):
                 turned[b, j] = False
                 continue
+            drift_n, drift_e = drift[b, j, 0], drift[b, j, 1]
+            # a slowed vessel keeps steerage way against the drift: at least ``steerage`` times its speed
+            floor = min(speed[b, j], steerage * math.sqrt(drift_n * drift_n + drift_e * drift_e))
             if (phase[b] + j) % period != 0:
                 if turned[b, j]:
-                    course[b, j], speed[b, j] = held_course[b, j], held_factor[b, j] * speed[b, j]
+                    course[b, j] = held_course[b, j]
+                    speed[b, j] = max(held_factor[b, j] * speed[b, j], floor)
                 continue
             turned[b, j], held_factor[b, j] = False, 1.0
             north, east, heading, size = eta[b, j, 0], eta[b, j, 1], eta[b, j, 2], length[b, j]
@@ -235,8 +261,9 @@ def _guard(values, origin, resolution, shape, extent, eta, mask, length, half_di
             radius = turn_lengths * size
             need = factor * half_diagonal[b, j] + 0.5 * spacing
             wanted = course[b, j]
+            u = speed[b, j]
             run = _clear_run(values, origin, resolution, shape, extent, b, north, east, heading, wanted, radius,
-                             straight, spacing, need)
+                             straight, spacing, need, drift_n, drift_e, u)
             if run == math.inf:
                 continue
             best, best_course, found, k = run, wanted, False, 0
@@ -249,7 +276,7 @@ def _guard(values, origin, resolution, shape, extent, eta, mask, length, half_di
                 if turn == 0.0 and not routed[b, j]:
                     continue  # the wanted course, probed above
                 run = _clear_run(values, origin, resolution, shape, extent, b, north, east, heading, centre + turn,
-                                 radius, straight, spacing, need)
+                                 radius, straight, spacing, need, drift_n, drift_e, u)
                 if run == math.inf:
                     course[b, j], found, turned[b, j], held_course[b, j] = centre + turn, True, True, centre + turn
                     break
@@ -261,10 +288,11 @@ def _guard(values, origin, resolution, shape, extent, eta, mask, length, half_di
                     for i in range(k):
                         turn = 0.0 if i == 0 else (1.0 if i % 2 == 1 else -1.0) * ((i + 1) // 2) * step
                         lowest = _path_lowest(values, origin, resolution, shape, extent, b, north, east, heading,
-                                              centre + turn, radius, 2.0 * size, spacing)
+                                              centre + turn, radius, 2.0 * size, spacing, drift_n, drift_e,
+                                              max(fallback * u, floor))
                         if lowest > most:
                             most, best_course = lowest, centre + turn
-                course[b, j], speed[b, j], turned[b, j] = best_course, fallback * speed[b, j], True
+                course[b, j], speed[b, j], turned[b, j] = best_course, max(fallback * u, floor), True
                 held_course[b, j], held_factor[b, j] = best_course, fallback
 
 
@@ -283,7 +311,7 @@ class CourseGuard:
         self.config = config or GuardConfig()
         c = self.config
         self._params = np.array([c.horizon_s, c.min_lengths, c.clearance_factor, math.radians(c.step_deg),
-                                 c.fallback_speed, c.turn_radius_lengths])
+                                 c.fallback_speed, c.turn_radius_lengths, c.steerage_factor])
         self.turned = np.zeros(shape, bool)
         self.held_course, self.held_factor = np.zeros(shape), np.ones(shape)
 
@@ -293,7 +321,7 @@ class CourseGuard:
 
     def __call__(self, chart: ChartArrays, eta: np.ndarray, mask: np.ndarray, length: np.ndarray,
                  beam: np.ndarray, course: np.ndarray, speed: np.ndarray, route_course: np.ndarray,
-                 routed: np.ndarray, phase: np.ndarray) -> None:
+                 routed: np.ndarray, phase: np.ndarray, drift: np.ndarray | None = None) -> None:
         """Guard the slots ``mask`` (B, V): ``course`` (rad) and ``speed`` (m/s), C-contiguous float64 (B, V), are
         changed in place.
 
@@ -304,9 +332,12 @@ class CourseGuard:
             route_course, routed: The LOS course back onto each vessel's route (rad) and which vessels have one
                 (B, V): the search for a clear course starts there.
             phase: Each sim's control steps since its reset, (B,) int.
+            drift: Velocity of the water over ground [v_north, v_east] (m/s) at each vessel, (B, V, 2) (current
+                and wave drift; None: still water): the look-ahead paths are sailed through it.
         """
+        drift = np.zeros((*mask.shape, 2)) if drift is None else np.ascontiguousarray(drift, float)
         _guard(chart.values, chart.origin, chart.resolution, chart.shape, chart.extent, np.ascontiguousarray(eta),
                np.ascontiguousarray(mask, bool), np.ascontiguousarray(length, float), 0.5 * np.hypot(length, beam),
                self._params, np.ascontiguousarray(route_course, float), np.ascontiguousarray(routed, bool),
-               np.ascontiguousarray(phase, np.int64), int(self.config.period_steps), course, speed, self.turned,
+               np.ascontiguousarray(phase, np.int64), int(self.config.period_steps), drift, course, speed, self.turned,
                self.held_course, self.held_factor)
