@@ -7,6 +7,9 @@
 * :mod:`training.models`: :class:`AgentModel`, the actor / critic rsl-rl builds by ``class_name``.
 * :mod:`training.distribution`: the Gaussian with a bounded learned std.
 * :mod:`training.context`: :class:`PreviousRewardEnv`, r_{t-1} as an observation group for the GRU.
+* :mod:`training.dagger`: batched DAgger from the classical expert (Stage 1 imitation, §3.1.1).
+* :mod:`training.checkpoint`: the checkpoint format of ``usv-mj train`` (rsl-rl's layout).
+* :mod:`training.policy`: a checkpoint as a controller ``factory(env) -> controller(env) -> (B, 2)``.
 
 See docs/agent.md.
 """

@@ -27,6 +27,7 @@ COMMANDS = [
     "usv_mj.cli.render",
     "usv_mj.cli.scenarios",
     "usv_mj.cli.evaluate",
+    "usv_mj.cli.train",
 ]
 
 

@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 from usv_mj.cli import args as types
-from usv_mj.control.controllers import CONTROLLERS, make_controller
+from usv_mj.control.controllers import CONTROLLER_METAVAR, controller_argument, make_controller
 from usv_mj.control.deployment import DeploymentConfig
 from usv_mj.control.episodes import run_episodes
 from usv_mj.control.metrics import aggregate, safety
@@ -52,7 +52,8 @@ EVALUATE_JSON = ("episodes", "collision_rate", "min_distance_mean", "min_distanc
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", choices=sorted(CONTROLLERS), help="controller (default baseline)")
+    parser.add_argument("--controller", type=controller_argument, metavar=CONTROLLER_METAVAR,
+                        help="controller (default baseline); policy:PATH runs a checkpoint of usv-mj train")
     parser.add_argument("--episodes", type=types.integer(1, MAX_EPISODES),
                         help="number of seeded episodes (default 20)")
     parser.add_argument("--seed", type=types.seed, help="seed of the episodes (default 0)")
