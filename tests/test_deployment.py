@@ -49,20 +49,20 @@ def test_abort_after_too_many_emergency_decisions():
 
 def test_shield_counts_reach_the_episode_metrics():
     # Reference: the shield's own per-decision record (Deployment.last["shield"]), summed here per sim. Full
-    # ahead and hard to port for 5 s on the crossing task is not always safe, so the shield must modify some
-    # decisions; each episode's counts must be the sum of its 50 decisions' records.
-    env = MaritimeEnv(task_config("crossing", time_limit_s=5.0), num_envs=2, seed=1)
-    deployment = Deployment(env, lambda e: np.tile([-1.0, 1.0], (2, 1)), DeploymentConfig(shield=True))
+    # ahead for 20 s through a port (quays and traffic ahead) is not always safe, so the shield must modify
+    # decisions in both sims; each episode's counts must be the sum of its 200 decisions' records.
+    env = MaritimeEnv(task_config("port", time_limit_s=20.0), num_envs=2, seed=1)
+    deployment = Deployment(env, lambda e: np.tile([0.0, 1.0], (2, 1)), DeploymentConfig(shield=True))
     episodes, modified, infeasible = [], np.zeros(2), np.zeros(2)
-    for _ in range(50):
+    for _ in range(200):
         result = deployment.step()
         record = deployment.last["shield"]
         modified += record.modified
         infeasible += record.relaxed | record.emergency
         episodes += result.episodes
-    assert len(episodes) == 2 and modified.sum() > 0
+    assert len(episodes) == 2 and (modified > 0).all()
     for info in episodes:
-        assert info["decisions"] == 50
+        assert info["decisions"] == 200
         assert info["outcome"] in {"timeout", "collision", "success", "out_of_bounds"}
     assert sorted(info["shield_interventions"] for info in episodes) == sorted(modified)
     assert sorted(info["shield_infeasible"] for info in episodes) == sorted(infeasible)
