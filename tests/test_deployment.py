@@ -143,3 +143,24 @@ def test_a_used_run_folder_is_refused_unless_overwrite(tmp_path, capsys):
     assert main(run) == 2 and "is not empty; give --overwrite" in capsys.readouterr().err
     assert main([*run, "--overwrite"]) == 0 and not (out / "stale.npz").exists()
     assert main(["simulate", "--resume", str(out)]) == 2 and "complete; nothing to resume" in capsys.readouterr().err
+
+
+def test_a_reset_of_one_sim_leaves_what_the_others_perceive_and_do():
+    # Reference: the same two sims stepped without the reset. A reset of sim 1 once re-read sim 0's sensors and
+    # advanced its encounter tracker, so the expert (and the shield) of sim 0 acted on a different perception.
+    def run(reset_at):
+        env = MaritimeEnv(task_config("edge_case", time_limit_s=250.0), num_envs=2, seed=0, auto_reset=False)
+        env.reset(np.arange(2), episodes=[0, 1])
+        deployment = Deployment(env, BaselineController(), DeploymentConfig(shield=False))
+        trajectory = []
+        for t in range(40):
+            if t == reset_at:
+                before = (env.perception.ego_eta[0].copy(), env.ego_tracker.state[0].copy(), env.trg.adjacency[0].copy())
+                env.reset(np.array([1]), episodes=[7])
+                after = (env.perception.ego_eta[0], env.ego_tracker.state[0], env.trg.adjacency[0])
+                assert all(np.array_equal(a, b) for a, b in zip(before, after))
+            deployment.step()
+            trajectory.append(env.world.eta()[0].copy())
+        return np.array(trajectory)
+
+    assert np.array_equal(run(-1), run(30))

@@ -58,8 +58,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="number of seeded episodes (default 20)")
     parser.add_argument("--seed", type=types.seed, help="seed of the episodes (default 0)")
     parser.add_argument("--num-envs", type=types.integer(1, MAX_ENVS), default=16,
-                        help="sims stepped together (default 16); never changes which episodes run (shielded "
-                             "outcomes can: compare and resume shielded runs at one value)")
+                        help="sims stepped together (default 16); changes only the speed, never the episodes")
     parser.add_argument("--time-limit", type=types.number(0.0, 1e6, low_open=True, high_open=True, unit="s"),
                         help="episode time limit in s (default: the task's)")
     parser.add_argument("--out", type=types.output_dir, help="run folder (default runs/<command>-<timestamp>)")

@@ -385,8 +385,14 @@ class MaritimeEnv:
         perception = Perception(ego_eta, ego_nu, eta[:, 1:], nu[:, 1:], visible & in_range, centre, radius, valid)
         velocity = ground_velocity(eta, nu)  # = perception.ego_velocity and .vessel_velocity, computed once
         ego_velocity, vessel_velocity = velocity[:, 0], velocity[:, 1:]
-        code = self.ego_tracker.update(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2],
-                                       vessel_velocity, valid=perception.vessel_valid)
+        partial = getattr(self, "perception", None) is not None and not update.all()  # the others keep theirs
+        tracked = self.ego_tracker
+        kept = (tracked.state.copy(), tracked.tcpa.copy(), tracked.dcpa.copy(), tracked.range.copy()) if partial else None
+        code = tracked.update(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2],
+                              vessel_velocity, valid=perception.vessel_valid)
+        if partial:
+            for array, old in zip((tracked.state, tracked.tcpa, tracked.dcpa, tracked.range, code), kept + kept[:1]):
+                array[~update] = old[~update]
         trg = build_trg(ego_eta[:, :2], ego_eta[:, 2], ego_velocity, eta[:, 1:, :2], eta[:, 1:, 2], vessel_velocity,
                         perception.vessel_valid, centre, radius, valid, encounter=code, config=config.trg)
         observation = encode(perception, trg, attention_adjacency(trg), self, code, (ego_velocity, vessel_velocity))
@@ -395,6 +401,8 @@ class MaritimeEnv:
         else:
             for key, value in observation.items():
                 self._observation[key][update] = value[update]
+        if partial:
+            perception, trg = _keep_rows(perception, self.perception, update), _keep_rows(trg, self.trg, update)
         self.perception, self.trg = perception, trg
 
     def _count(self, record) -> None:
@@ -442,3 +450,19 @@ def _mask(ids: np.ndarray, n: int) -> np.ndarray:
     mask = np.zeros(n, bool)
     mask[ids] = True
     return mask
+
+
+def _keep_rows(new, old, update: np.ndarray):
+    """``new`` (a :class:`Perception` or a TRG) with the sims not in ``update`` (B,) taken from ``old``: a
+    partial observe (a reset of some sims) must leave what the other sims perceive exactly as it was."""
+    keep = ~update
+
+    def merge(fresh, previous):
+        out = np.array(fresh, copy=True)
+        out[keep] = previous[keep]
+        return out
+
+    if isinstance(new, tuple):  # the TRG, a NamedTuple; its ``kind`` (N,) is not per sim
+        return new._replace(**{f: merge(getattr(new, f), getattr(old, f)) for f in new._fields if f != "kind"})
+    return dataclasses.replace(new, **{f.name: merge(getattr(new, f.name), getattr(old, f.name))
+                                       for f in dataclasses.fields(new)})
