@@ -302,6 +302,25 @@ def check_resume(saved: dict, given: dict, defaults: dict) -> dict:
     return merged
 
 
+def command_arguments(args, command: str, defaults: dict, what: str = "run") -> tuple[Run | None, dict]:
+    """The arguments of a run folder command and, with ``--resume DIR``, the run it continues.
+
+    ``args`` is the parsed namespace (``resume``, ``overwrite``, ``out`` and one attribute per name of
+    ``defaults``, None where not given). Without ``--resume``: the given arguments over ``defaults``, and no run
+    (the command makes its folder once everything is checked). With it: the run in ``DIR`` and its saved arguments
+    (:func:`check_resume`); ``--overwrite`` or an ``--out`` naming another folder is refused.
+    """
+    given = {name: getattr(args, name) for name in defaults}
+    if args.resume is None:
+        return None, {name: default if given[name] is None else given[name] for name, default in defaults.items()}
+    if args.overwrite:
+        raise ValueError(f"--resume continues a {what} and --overwrite replaces one: give only one of them")
+    if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+        raise ValueError(f"--out {args.out} and --resume {args.resume} name different folders")
+    run = Run.load(args.resume, command)
+    return run, check_resume(run.arguments, given, defaults)
+
+
 def guard(run_of: Callable[[], Run | None], work: Callable[[], int], kept: Callable[[], str],
           command: str, on_interrupt: Callable[[], None] | None = None) -> int:
     """Run ``work()`` under :func:`interrupts`; on SIGINT/SIGTERM mark the run interrupted and say what was kept.

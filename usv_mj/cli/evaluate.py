@@ -23,7 +23,7 @@ from usv_mj.control.controllers import CONTROLLER_METAVAR, controller_argument, 
 from usv_mj.control.deployment import DeploymentConfig
 from usv_mj.control.episodes import run_episodes
 from usv_mj.control.metrics import aggregate, safety
-from usv_mj.runs import Run, check_resume, guard, protected, to_jsonable, versions, write_json
+from usv_mj.runs import Run, command_arguments, guard, protected, to_jsonable, versions, write_json
 from usv_mj.shield.vessel_config import BARRIERS, VesselShieldConfig
 from usv_mj.tasks import ALL_TASKS, task_config
 
@@ -149,18 +149,7 @@ class _Recordings:
 
 def _prepare(args, job: str):
     """Resolve and validate every argument, then create (or reopen) the run folder: nothing is made before."""
-    given = {name: getattr(args, name) for name in DEFAULTS[job]}
-    if args.resume is not None:
-        if args.overwrite:
-            raise ValueError("--resume continues a run and --overwrite replaces one: give only one of them")
-        if args.out is not None and Path(args.out).resolve() != args.resume.resolve():
-            raise ValueError(f"--out {args.out} and --resume {args.resume} name different folders")
-        run = Run.load(args.resume, job)
-        arguments = check_resume(run.arguments, given, DEFAULTS[job])
-    else:
-        run = None
-        arguments = {name: default if given[name] is None else given[name]
-                     for name, default in DEFAULTS[job].items()}
+    run, arguments = command_arguments(args, job, DEFAULTS[job])
     key = "task" if job == "simulate" else "suite"
     if arguments[key] is None:
         raise ValueError(f"--{key} is required (or --resume DIR)")

@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 from usv_mj.cli import args as types
-from usv_mj.runs import SCRATCH, Run, check_resume, guard, ignore_interrupts, protected, versions, write_json
+from usv_mj.runs import SCRATCH, Run, command_arguments, guard, ignore_interrupts, protected, versions, write_json
 from usv_mj.scenarios import DISTRIBUTIONS, ScenarioSpec, describe, generate_with_stats, get_distribution
 
 MANIFEST = "manifest.json"
@@ -116,17 +116,7 @@ def run_generate(args: argparse.Namespace) -> int:
 
 def _prepare(args: argparse.Namespace):
     """Resolve and validate the arguments, then create (or reopen) the dataset folder."""
-    given = {name: getattr(args, name) for name in DEFAULTS}
-    if args.resume is not None:
-        if args.overwrite:
-            raise ValueError("--resume continues a dataset and --overwrite replaces one: give only one of them")
-        if args.out is not None and Path(args.out).resolve() != args.resume.resolve():
-            raise ValueError(f"--out {args.out} and --resume {args.resume} name different folders")
-        run = Run.load(args.resume, "scenarios generate")
-        arguments = check_resume(run.arguments, given, DEFAULTS)
-    else:
-        run = None
-        arguments = {name: default if given[name] is None else given[name] for name, default in DEFAULTS.items()}
+    run, arguments = command_arguments(args, "scenarios generate", DEFAULTS, what="dataset")
     config = get_distribution(arguments["distribution"])
     if run is None:
         run = Run.start(args.out, "scenarios generate", arguments, overwrite=args.overwrite)

@@ -23,7 +23,7 @@ import shutil
 from pathlib import Path
 
 from usv_mj.cli import args as types
-from usv_mj.runs import Run, check_resume, guard, protected, to_jsonable, versions, write_json
+from usv_mj.runs import Run, command_arguments, guard, protected, to_jsonable, versions, write_json
 from usv_mj.tasks import ALL_TASKS, task_config
 
 METHODS = ("dagger", "ppo", "dagger+ppo")
@@ -110,17 +110,7 @@ def _settings(arguments: dict):
 
 def _prepare(args):
     """Validate every argument, then create (or reopen) the run folder."""
-    given = {name: getattr(args, name) for name in DEFAULTS}
-    if args.resume is not None:
-        if args.overwrite:
-            raise ValueError("--resume continues a run and --overwrite replaces one: give only one of them")
-        if args.out is not None and Path(args.out).resolve() != args.resume.resolve():
-            raise ValueError(f"--out {args.out} and --resume {args.resume} name different folders")
-        run = Run.load(args.resume, "train")
-        arguments = check_resume(run.arguments, given, DEFAULTS)
-    else:
-        run = None
-        arguments = {name: default if given[name] is None else given[name] for name, default in DEFAULTS.items()}
+    run, arguments = command_arguments(args, "train", DEFAULTS)
     if arguments["task"] is None:
         raise ValueError("--task is required (or --resume DIR)")
     config, overrides, model, dagger = _settings(arguments)
